@@ -1,0 +1,45 @@
+# heliovision: every target installs what it needs into .venv first.
+PYTHON ?= python3
+VENV   := .venv
+VPY    := $(VENV)/bin/python
+SIM    ?= all
+WAVES  ?= 0
+BENCH  ?=
+JOBS   ?= 2
+
+export HV_SIM := $(SIM)
+export HV_WAVES := $(WAVES)
+
+.PHONY: venv test sim verilog lint bench synth clean
+
+$(VENV)/.installed: pyproject.toml
+	test -x $(VPY) || $(PYTHON) -m venv $(VENV)
+	$(VPY) -m pip install -q --upgrade pip
+	$(VPY) -m pip install -q -e '.[test]'
+	touch $@
+
+venv: $(VENV)/.installed
+
+## make test: the whole suite (golden models, software, cocotb on SIM=all|icarus|verilator)
+test: venv
+	$(VPY) -m pytest -n $(JOBS) tb
+
+## make sim: cocotb simulations only; WAVES=1 writes FST waveforms
+sim: venv
+	$(VPY) -m pytest -n $(JOBS) -m sim tb
+
+## make verilog: build/verilog/<core>.v for every core
+verilog: venv
+	$(VENV)/bin/heliovision verilog --out build/verilog
+
+## make lint: verilator --lint-only -Wall on every generated module, ruff on the Python
+lint: verilog
+	$(VPY) -m tb.lint build/verilog
+	$(VENV)/bin/ruff check hdl sw tb
+
+## make bench [BENCH=group]: measured figures, also in build/bench/results.json
+bench: venv
+	$(VPY) -m tb.bench $(BENCH)
+
+clean:
+	rm -rf build

@@ -1,0 +1,152 @@
+"""N×N neighbourhood generator over a pixel stream, with line buffers. Spec: ``docs/window.md``."""
+
+from amaranth import Cat, Module, Shape, Signal
+from amaranth.lib import data, stream, wiring
+from amaranth.lib.memory import Memory
+from amaranth.lib.wiring import In, Out
+
+from hdl.model.window import window_latency
+from hdl.pixel import check_geometry, pixel_stream
+
+
+class WindowLayout(data.StructLayout):
+    """One window: ``taps[r][c]`` is the pixel at ``(x - N//2 + c, y - N//2 + r)``.
+
+    ``inside`` is set when the whole window lies in the image and every pixel of it was received
+    in this frame; the taps of other windows are unspecified. ``sof``/``eol`` mark the centre as in
+    a pixel stream, and ``x``/``y`` are the centre coordinates.
+    """
+
+    def __init__(self, shape, n, width, height):
+        xw, yw = check_geometry(width, height)
+        super().__init__({
+            "taps": data.ArrayLayout(data.ArrayLayout(shape, n), n),
+            "inside": 1, "sof": 1, "eol": 1, "x": xw, "y": yw,
+        })
+
+
+class WindowGenerator(wiring.Component):
+    """Emit the N×N window centred on every pixel of a frame, one per clock, in raster order.
+
+    The generator emits exactly ``width * height`` windows per frame. After the last pixel of a
+    frame it runs :func:`window_latency` more steps without input to flush the bottom border, so
+    it takes ``width * height + latency`` cycles per frame at full rate. Line buffering uses one
+    block RAM of ``width`` words of ``(n - 1)`` pixels.
+
+    Frame errors (see ``docs/pixel_stream.md``): a pixel without ``sof`` at the start of a frame is
+    dropped; an early ``sof`` or a misplaced ``eol`` ends the frame, whose remaining windows are
+    emitted with ``inside`` clear; the core then waits for the next ``sof``.
+
+    Parameters
+    ----------
+    n : int
+        Window size, odd, ≥ 3.
+    shape : shape-castable
+        Pixel shape (8 for grayscale; wider for gradient products etc.).
+    width, height : int
+        Frame geometry, at least ``n`` each.
+
+    Attributes
+    ----------
+    i : In(pixel_stream(shape))
+    o : Out(stream.Signature(WindowLayout))
+    frames : Out(32)
+        Frames completed (including errored ones).
+    frame_errors : Out(32)
+        Early ``sof``, misplaced ``eol``, or a run of pixels arriving without ``sof``.
+    dropped : Out(32)
+        Pixels accepted and discarded while resynchronising.
+    error : Out(1)
+        High while the current frame is errored or the core is waiting for ``sof`` after an error.
+    """
+
+    def __init__(self, n=3, shape=8, width=640, height=480):
+        if n < 3 or n % 2 == 0:
+            raise ValueError(f"window size must be odd and at least 3, got {n}")
+        check_geometry(width, height, min_size=n)
+        self.n, self.shape, self.width, self.height = n, shape, width, height
+        self.latency = window_latency(n, width)
+        super().__init__({
+            "i": In(pixel_stream(shape)),
+            "o": Out(stream.Signature(WindowLayout(shape, n, width, height))),
+            "frames": Out(32), "frame_errors": Out(32), "dropped": Out(32), "error": Out(1),
+        })
+
+    def elaborate(self, platform):
+        m = Module()
+        n, W, H, L = self.n, self.width, self.height, self.latency
+        h = n // 2
+        npix = W * H
+        steps = npix + L
+
+        m.submodules.lines = lines = Memory(
+            shape=data.ArrayLayout(self.shape, n - 1), depth=W, init=[])
+        rd = lines.read_port()
+        wr = lines.write_port()
+
+        k = Signal(range(steps))          # step within the frame
+        ix = Signal(range(W))             # column of the next input pixel
+        ox, oy = Signal(range(W)), Signal(range(H))
+        poison = Signal()                 # frame ended early: no further pixel will arrive
+        dropping = Signal()               # discarding pixels until sof
+        have_prev = Signal()              # last step consumed a pixel (p_last, rd.data are real)
+        p_last = Signal(self.shape)
+        x_last = Signal(range(W))
+
+        i, o = self.i, self.o
+        px = i.payload
+        out_free = ~o.valid | o.ready
+        consume = (k < npix) & ~poison
+        sof_bad = consume & i.valid & (k == 0) & ~px.sof
+        sof_early = consume & i.valid & (k != 0) & px.sof
+        eol_bad = consume & i.valid & ~sof_bad & ~sof_early & (px.eol != (ix == W - 1))
+        good = consume & i.valid & ~sof_bad & ~sof_early & ~eol_bad
+        step = Signal()
+        m.d.comb += [
+            step.eq(out_free & (good | ~consume)),
+            i.ready.eq((good & out_free) | sof_bad | eol_bad),
+            self.error.eq(poison | dropping),
+            rd.addr.eq(ix), rd.en.eq(step & good),
+            wr.addr.eq(x_last), wr.en.eq(step & have_prev),
+            wr.data.eq(Cat(rd.data.as_value()[Shape.cast(self.shape).width:], p_last)),
+        ]
+
+        with m.If(sof_bad):
+            m.d.sync += [dropping.eq(1), self.dropped.eq(self.dropped + 1)]
+            with m.If(~dropping):
+                m.d.sync += self.frame_errors.eq(self.frame_errors + 1)
+        with m.If(sof_early | eol_bad):
+            m.d.sync += [poison.eq(1), self.frame_errors.eq(self.frame_errors + 1)]
+        with m.If(eol_bad):
+            m.d.sync += self.dropped.eq(self.dropped + 1)
+        with m.If(good & out_free):
+            m.d.sync += [dropping.eq(0), ix.eq(ix + 1)]
+            with m.If(ix == W - 1):
+                m.d.sync += ix.eq(0)
+
+        column = [rd.data[r] for r in range(n - 1)] + [p_last]
+        taps = o.payload.taps
+        with m.If(step):
+            m.d.sync += [have_prev.eq(good), p_last.eq(px.data), x_last.eq(ix), k.eq(k + 1)]
+            for r in range(n):
+                m.d.sync += [taps[r][c].eq(taps[r][c + 1]) for c in range(n - 1)]
+                m.d.sync += taps[r][n - 1].eq(column[r])
+            with m.If(k >= L):
+                inside = ((ox >= h) & (ox < W - h) & (oy >= h) & (oy < H - h)
+                          & ~(poison & ~have_prev))
+                m.d.sync += [
+                    o.valid.eq(1), o.payload.x.eq(ox), o.payload.y.eq(oy),
+                    o.payload.inside.eq(inside),
+                    o.payload.sof.eq((ox == 0) & (oy == 0)), o.payload.eol.eq(ox == W - 1),
+                    ox.eq(ox + 1),
+                ]
+                with m.If(ox == W - 1):
+                    m.d.sync += [ox.eq(0), oy.eq(oy + 1)]
+            with m.Else():
+                m.d.sync += o.valid.eq(0)
+            with m.If(k == steps - 1):
+                m.d.sync += [k.eq(0), ix.eq(0), oy.eq(0), poison.eq(0),
+                             self.frames.eq(self.frames + 1)]
+        with m.Elif(o.ready):
+            m.d.sync += o.valid.eq(0)
+        return m

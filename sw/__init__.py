@@ -1,0 +1,1 @@
+"""Processor-side software of the heliovision sensor and its command line."""

@@ -1,0 +1,47 @@
+"""``heliovision COMMAND ... [--json]``: the command line.
+
+Every command prints a human-readable report by default, or exactly one JSON object on stdout with
+``--json`` (its keys are documented in ``docs/cli.md``). Errors go to stderr with exit status 2.
+"""
+
+import argparse
+import importlib
+import json
+import sys
+
+from sw.commands import COMMANDS
+
+
+class CommandError(Exception):
+    """Bad input or a failed run, reported as one line on stderr."""
+
+
+def _parser():
+    parser = argparse.ArgumentParser(prog="heliovision", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name in COMMANDS:
+        module = importlib.import_module(f"sw.commands.{name}")
+        p = sub.add_parser(module.NAME, help=module.HELP, description=module.HELP)
+        module.add_arguments(p)
+        p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+        p.set_defaults(module=module)
+    return parser
+
+
+def main(argv=None):
+    args = _parser().parse_args(argv)
+    try:
+        result = args.module.run(args)
+    except CommandError as exc:
+        print(f"heliovision {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    if args.json:
+        json.dump(result, sys.stdout, sort_keys=True)
+        sys.stdout.write("\n")
+    else:
+        print(args.module.text(result))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,12 @@
+"""Subcommands of the ``heliovision`` command line, one module per command.
+
+Each module defines ``NAME``, ``HELP``, ``add_arguments(parser)``, ``run(args) -> dict`` and
+``text(result) -> str``. ``run`` returns the JSON object printed by ``--json``; ``text`` renders the
+same object for people. Bad input raises :class:`sw.cli.CommandError`.
+"""
+
+COMMANDS = [
+    "verilog",
+    "similarity",
+    "calibrate",
+]

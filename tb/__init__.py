@@ -1,0 +1,1 @@
+"""Verification and benchmarks of heliovision (pytest + cocotb)."""

@@ -1,0 +1,74 @@
+"""The part of every core's cocotb testbench that is the same: clock, reset, streams, config.
+
+A core's test module builds its input words and golden output, then calls :meth:`CoreTB.stream`.
+"""
+
+import json
+import os
+
+from cocotb.clock import Clock
+from cocotb.triggers import ClockCycles, RisingEdge
+
+from tb import payload, streams
+
+CLOCK_NS = 10
+
+
+def config():
+    """The test configuration the pytest side passed in ``HV_TEST``."""
+    return json.loads(os.environ.get("HV_TEST", "{}"))
+
+
+class CoreTB:
+    """Clock and reset a DUT with ``clk``/``rst`` and drive its streams.
+
+    Parameters
+    ----------
+    dut : cocotb handle of the top level.
+    pattern : str
+        Pause pattern name (:data:`tb.streams.PATTERNS`) for every source and sink.
+    seed : int
+        Seed of the pause patterns; each stream gets its own derived seed.
+    sources, sinks : tuple of str
+        Stream ports the testbench drives and collects; they are held idle from time zero so
+        that no undriven (``Z``) input reaches the DUT.
+    """
+
+    def __init__(self, dut, pattern="none", seed=0, sources=("i",), sinks=("o",)):
+        self.dut, self.pattern, self.seed = dut, pattern, seed
+        self.cycles = 0
+        for name in sources:
+            getattr(dut, f"{name}__valid").value = 0
+            getattr(dut, f"{name}__payload").value = 0
+        for name in sinks:
+            getattr(dut, f"{name}__ready").value = 0
+        Clock(dut.clk, CLOCK_NS, unit="ns").start()
+
+    async def reset(self, cycles=3):
+        self.dut.rst.value = 1
+        await ClockCycles(self.dut.clk, cycles)
+        self.dut.rst.value = 0
+        await RisingEdge(self.dut.clk)
+
+    def _pause(self, salt, cycles):
+        return streams.pauses(self.pattern, cycles, self.seed * 7919 + salt)
+
+    async def stream(self, inputs, outputs, timeout, settle=32):
+        """Drive ``inputs`` and collect ``outputs``; returns ``{name: unpacked fields}``.
+
+        ``inputs`` maps port name → list of packed words; ``outputs`` maps port name →
+        ``(layout, count)``. Every stream gets a pause pattern of its own.
+        """
+        period = 4093
+        sources = [streams.Source(self.dut, name, words, self._pause(j, period))
+                   for j, (name, words) in enumerate(inputs.items())]
+        sinks = [streams.Sink(self.dut, name, self._pause(100 + j, period), count)
+                 for j, (name, (_layout, count)) in enumerate(outputs.items())]
+        self.cycles = await streams.run(self.dut.clk, sources, sinks, timeout, settle)
+        result = {}
+        for sink, (name, (layout, count)) in zip(sinks, outputs.items()):
+            if len(sink.words) != count:
+                raise AssertionError(f"{name}: {len(sink.words)} words from the DUT, {count} expected")
+            result[name] = payload.unpack(layout, sink.words)
+        return result
+

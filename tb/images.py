@@ -1,0 +1,85 @@
+"""Deterministic test images: noise, natural-looking texture, edges, checkerboards, flat frames.
+
+Every generator takes ``(height, width, seed)`` and returns a uint8 array; :func:`make` builds one by
+name so that tests can parametrise over kinds.
+"""
+
+import numpy as np
+
+
+def _rng(seed):
+    return np.random.default_rng(seed)
+
+
+def noise(h, w, seed):
+    return _rng(seed).integers(0, 256, (h, w), dtype=np.uint8)
+
+
+def texture(h, w, seed):
+    """Multi-octave value noise with a few blobs and a saturated patch: a natural-looking scene."""
+    rng = _rng(seed)
+    acc = np.zeros((h, w))
+    for octave in range(1, 6):
+        cells = 2 ** octave
+        coarse = rng.random((cells + 1, cells + 1))
+        ys = np.linspace(0, cells, h, endpoint=False)
+        xs = np.linspace(0, cells, w, endpoint=False)
+        y0, x0 = ys.astype(int), xs.astype(int)
+        fy, fx = (ys - y0)[:, None], (xs - x0)[None, :]
+        a = coarse[y0][:, x0]
+        b = coarse[y0][:, x0 + 1]
+        c = coarse[y0 + 1][:, x0]
+        d = coarse[y0 + 1][:, x0 + 1]
+        acc += (a * (1 - fx) * (1 - fy) + b * fx * (1 - fy) + c * (1 - fx) * fy + d * fx * fy) / octave
+    acc = (acc - acc.min()) / (np.ptp(acc) or 1.0)
+    img = acc * 230 + rng.normal(0, 4, (h, w))
+    yy, xx = np.mgrid[0:h, 0:w]
+    for _ in range(4):                                        # bright and dark discs: corners, edges
+        cy, cx, r = rng.integers(0, h), rng.integers(0, w), rng.integers(2, max(3, min(h, w) // 5))
+        img[(yy - cy) ** 2 + (xx - cx) ** 2 < r * r] = rng.choice([10.0, 250.0])
+    img[: max(1, h // 8), : max(1, w // 8)] = 300                # saturated corner patch
+    return np.clip(img, 0, 255).astype(np.uint8)
+
+
+def checkerboard(h, w, seed):
+    size = int(_rng(seed).integers(3, 9))
+    yy, xx = np.mgrid[0:h, 0:w]
+    return np.where(((yy // size) + (xx // size)) % 2, 230, 20).astype(np.uint8)
+
+
+def edges(h, w, seed):
+    """Step edges at a random orientation through the centre and a rotated square: every orientation."""
+    rng = _rng(seed)
+    yy, xx = np.mgrid[0:h, 0:w].astype(float)
+    theta = rng.uniform(0, np.pi)
+    img = np.where(np.cos(theta) * (xx - w / 2) + np.sin(theta) * (yy - h / 2) > 0, 200, 40)
+    phi = rng.uniform(0, np.pi / 2)
+    u = np.cos(phi) * (xx - w / 3) + np.sin(phi) * (yy - h / 3)
+    v = -np.sin(phi) * (xx - w / 3) + np.cos(phi) * (yy - h / 3)
+    img = np.where((abs(u) < min(h, w) / 6) & (abs(v) < min(h, w) / 6), 120, img)
+    return img.astype(np.uint8)
+
+
+def flat(h, w, seed):
+    return np.full((h, w), int(_rng(seed).integers(1, 255)), dtype=np.uint8)
+
+
+def black(h, w, seed):
+    return np.zeros((h, w), dtype=np.uint8)
+
+
+def white(h, w, seed):
+    return np.full((h, w), 255, dtype=np.uint8)
+
+
+KINDS = {f.__name__: f for f in (noise, texture, checkerboard, edges, flat, black, white)}
+
+
+def make(kind, h, w, seed=0):
+    """Grayscale image of the named kind."""
+    return KINDS[kind](h, w, seed)
+
+
+def make_rgb(kind, h, w, seed=0):
+    """Colour image: three independently seeded planes of the named kind (flat kinds stay grey)."""
+    return np.stack([make(kind, h, w, seed * 3 + c) for c in range(3)], axis=-1)

@@ -1,0 +1,105 @@
+"""Build an Amaranth core to Verilog once per parameter set and run cocotb tests on it.
+
+``build/verilog/<core>-<hash>.v`` and ``build/sim/<simulator>/<core>-<hash>[-waves]/`` hold one
+configuration each. Conversion is locked, so concurrent pytest-xdist workers build each file once.
+Each run prints the simulator and version it used and the seed, so that a failure can be replayed
+with ``HV_SEED=<seed>``.
+"""
+
+import contextlib
+import fcntl
+import hashlib
+import importlib
+import json
+import os
+import pathlib
+import random
+
+from hdl.verilog import to_verilog
+from tb import simulators
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+BUILD = ROOT / "build"
+TIMESCALE = ("1ns", "1ps")
+
+
+@contextlib.contextmanager
+def _locked(path):
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path.with_suffix(path.suffix + ".lock"), "w") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        yield
+
+
+def config_name(core, params):
+    """Stable ``<core>-<hash>`` name of a parameter set (the hash covers the sorted parameters)."""
+    digest = hashlib.sha1(json.dumps(params, sort_keys=True).encode()).hexdigest()[:10]
+    return f"{core}-{digest}"
+
+
+def verilog(core, factory, params):
+    """Path of the Verilog of ``factory(**params)``, converted once; the top module is ``core``."""
+    name = config_name(core, params)
+    path = BUILD / "verilog" / "cache" / f"{name}.v"
+    with _locked(path):
+        if not path.exists():
+            tmp = path.with_suffix(".tmp")
+            tmp.write_text(to_verilog(factory(**params), core))
+            tmp.replace(path)
+    return path
+
+
+def _factory(spec):
+    module, _, attr = spec.partition(":")
+    return getattr(importlib.import_module(module), attr)
+
+
+def run(sim_name, core, factory, params, test_module, env=None, seed=None):
+    """Simulate ``test_module``'s cocotb tests on ``factory(**params)`` under ``sim_name``.
+
+    ``factory`` is ``"module:attr"``; ``env`` is passed to the cocotb process (tests read their
+    configuration from ``HV_TEST``, a JSON object). Raises ``AssertionError`` when a test fails.
+    """
+    from cocotb_tools.runner import get_runner
+
+    sim = simulators.get(sim_name)
+    waves = os.environ.get("HV_WAVES", "0") not in ("", "0")
+    seed = int(os.environ.get("HV_SEED", seed if seed is not None else random.randrange(1 << 31)))
+    src = verilog(core, _factory(factory), params)
+    build_dir = BUILD / "sim" / sim.name / (src.stem + ("-waves" if waves else ""))
+    saved = {k: os.environ.get(k) for k in sim.env}
+    os.environ.update(sim.env)
+    try:
+        runner = get_runner(sim.name)
+        stamp = build_dir / "built-from.sha1"
+        digest = hashlib.sha1(src.read_bytes() + str(sim).encode()).hexdigest()
+        with _locked(build_dir / "build"):
+            if not stamp.exists() or stamp.read_text() != digest:
+                args = ["-Wno-fatal", "--trace-fst"] if sim.name == "verilator" else []
+                if sim.name == "verilator" and not waves:
+                    args.remove("--trace-fst")
+                runner.build(sources=[src], hdl_toplevel=core, build_dir=build_dir,
+                             timescale=TIMESCALE, waves=waves, build_args=args)
+                stamp.write_text(digest)
+        print(f"[heliovision] {core} ({src.name}) on {sim}, seed {seed}")
+        extra = {"HV_TEST": json.dumps(env or {}), "PYTHONPATH": str(ROOT)}
+        results = build_dir / f"results-{os.getpid()}.xml"
+        try:
+            runner.test(test_module=test_module, hdl_toplevel=core, hdl_toplevel_lang="verilog",
+                        build_dir=build_dir,
+                        test_dir=build_dir, seed=seed, waves=waves, extra_env=extra,
+                        timescale=TIMESCALE, results_xml=str(results))
+        except SystemExit as exc:
+            raise AssertionError(
+                f"cocotb {test_module} failed on {sim} (seed {seed}; replay with HV_SEED={seed})"
+            ) from exc
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+    if waves:
+        wave = build_dir / ("dump.fst" if sim.name == "verilator" else f"{core}.fst")
+        print(f"[heliovision] waveform: {wave}")
+    return seed

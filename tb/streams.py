@@ -1,0 +1,127 @@
+"""cocotb drivers for valid/ready streams: a source, a sink, seeded pause patterns and one run loop.
+
+All streams of a testbench are serviced by one coroutine, once per clock: it samples handshakes in
+the ReadOnly phase (the values the DUT sees at the coming edge) and drives new values after the edge.
+Per-cycle work is a few attribute reads; payloads are packed before and unpacked after the run
+(:mod:`tb.payload`).
+"""
+
+import numpy as np
+from cocotb.triggers import ReadOnly, RisingEdge
+
+#: Named pause patterns: fraction of idle cycles on a source / not-ready cycles on a sink, and burst
+#: length (idle cycles come in runs of 1..burst).
+PATTERNS = {
+    "none": (0.0, 1),
+    "light": (0.1, 1),
+    "random": (0.3, 1),
+    "bursty": (0.3, 40),
+    "heavy": (0.7, 4),
+}
+
+
+def pauses(pattern, cycles, seed):
+    """Boolean array, True where the stream pauses in that cycle, from a named pattern and a seed."""
+    prob, burst = PATTERNS[pattern]
+    rng = np.random.default_rng(seed)
+    if prob == 0.0:
+        return np.zeros(cycles, dtype=bool)
+    if burst == 1:
+        return rng.random(cycles) < prob
+    # Alternating runs: active runs with mean burst*(1-p)/p, pause runs of 1..burst.
+    out = np.zeros(cycles, dtype=bool)
+    pos = 0
+    while pos < cycles:
+        pos += int(rng.geometric(prob / (burst * (1 - prob) / 2 + prob)))
+        run = int(rng.integers(1, burst + 1))
+        out[pos:pos + run] = True
+        pos += run
+    return out
+
+
+class Source:
+    """Drives ``<name>__valid``/``__payload`` from a list of packed words, honouring ``__ready``.
+
+    Pauses start only between words: an offered word stays on the bus until it is taken.
+    """
+
+    def __init__(self, dut, name, words, pause):
+        self.valid = getattr(dut, f"{name}__valid")
+        self.ready = getattr(dut, f"{name}__ready")
+        self.payload = getattr(dut, f"{name}__payload")
+        self.words, self.pause = list(words), pause
+        self.sent, self._driving, self._taken = 0, False, False
+        self.valid.value = 0
+
+    @property
+    def done(self):
+        return self.sent == len(self.words)
+
+    def sample(self):
+        self._taken = self._driving and bool(self.ready.value)
+        self.sent += self._taken
+
+    def drive(self, cycle):
+        if self._driving and not self._taken:
+            return                      # a stream may not withdraw or change an offered word
+        drive = self.sent < len(self.words) and not self.pause[cycle % len(self.pause)]
+        if drive:
+            self.payload.value = self.words[self.sent]
+        if drive != self._driving:
+            self.valid.value = int(drive)
+            self._driving = drive
+
+
+class Sink:
+    """Collects ``<name>__payload`` words on handshakes, driving ``__ready`` from a pause pattern."""
+
+    def __init__(self, dut, name, pause, expect):
+        self.valid = getattr(dut, f"{name}__valid")
+        self.ready = getattr(dut, f"{name}__ready")
+        self.payload = getattr(dut, f"{name}__payload")
+        self.pause, self.expect = pause, expect
+        self.words, self._ready = [], False
+        self.ready.value = 0
+
+    @property
+    def done(self):
+        return len(self.words) >= self.expect
+
+    def sample(self):
+        if self._ready and self.valid.value:
+            self.words.append(int(self.payload.value))
+
+    def drive(self, cycle):
+        ready = not self.pause[cycle % len(self.pause)]
+        if ready != self._ready:
+            self.ready.value = int(ready)
+            self._ready = ready
+
+
+async def run(clk, sources, sinks, timeout, settle=0):
+    """Service the streams until every source is drained and every sink has its words.
+
+    Returns the number of cycles taken. Raises ``TimeoutError`` after ``timeout`` cycles, naming the
+    progress of every stream, so that a hang is a clear failure, not a stuck simulation.
+    Runs ``settle`` further cycles at the end so that sinks can show extra, unexpected words.
+    """
+    ro, edge = ReadOnly(), RisingEdge(clk)
+    streams = [*sources, *sinks]
+    cycle, tail = 0, None
+    while True:
+        await ro
+        for s in streams:
+            s.sample()
+        if tail is None and all(s.done for s in streams):
+            tail = cycle + settle
+        if tail is not None and cycle >= tail:
+            break
+        if cycle >= timeout:
+            progress = [f"source sent {s.sent}/{len(s.words)}" for s in sources]
+            progress += [f"sink got {len(s.words)}/{s.expect}" for s in sinks]
+            raise TimeoutError(f"streams stalled after {cycle} cycles: {'; '.join(progress)}")
+        await edge
+        cycle += 1
+        for s in streams:
+            s.drive(cycle)
+    return cycle
