@@ -1,0 +1,158 @@
+"""Two-dot target tracker (Fig. 4): radial correction, SORT, per-dot Kalman filters, and the target
+similarity against a reference pair. The spec is ``docs/kalman_sort.md``."""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sw.kalman import DotFilter
+from sw.similarity import Similarity, two_point_similarity
+from sw.sort import OutlierGate
+
+DOTS = ("red", "cyan")
+
+# Dot status in a frame.
+INLIER, OUTLIER, MISSING = "inlier", "outlier", "missing"
+
+
+@dataclass(frozen=True)
+class TargetEstimate:
+    """One frame of the tracker.
+
+    Attributes
+    ----------
+    positions : dict
+        Dot name -> filtered ``(x, y)`` or None before the dot was first seen.
+    status : dict
+        Dot name -> ``"inlier"``, ``"outlier"`` or ``"missing"``.
+    valid : bool
+        Whether ``similarity`` is defined.
+    reason : str
+        ``"ok"`` or why not.
+    similarity : Similarity or None
+        Maps the reference pair to the current pair: ``scale`` (relative size, i.e. inverse
+        altitude ratio), ``theta`` (heading change), ``tx, ty``.
+    center : tuple or None
+        Midpoint of the two dots (the position for the controller).
+    """
+
+    positions: dict
+    status: dict
+    valid: bool
+    reason: str
+    similarity: Similarity | None
+    center: tuple | None
+
+
+def target_similarity(reference, current):
+    """Exact similarity taking the reference dot pair to the current pair.
+
+    Parameters
+    ----------
+    reference, current : array_like, shape (2, 2)
+        ``[[x_red, y_red], [x_cyan, y_cyan]]``.
+
+    Returns
+    -------
+    Similarity or None
+        None when the two dots of either pair coincide.
+    """
+    ref, cur = np.asarray(reference, dtype=float), np.asarray(current, dtype=float)
+    if ref.shape != (2, 2) or cur.shape != (2, 2):
+        raise ValueError("reference and current must be 2x2 arrays of dot positions")
+    rz, cz = ref[:, 0] + 1j * ref[:, 1], cur[:, 0] + 1j * cur[:, 1]
+    a, b = two_point_similarity(rz[0], rz[1], cz[0], cz[1])
+    if not np.isfinite(a) or abs(a) == 0:
+        return None
+    return Similarity.from_complex(complex(a), complex(b))
+
+
+class TargetTracker:
+    """Tracks the red and cyan dots of the target frame by frame.
+
+    Parameters
+    ----------
+    reference : array_like, shape (2, 2), optional
+        Reference dot positions ``[[x_red, y_red], [x_cyan, y_cyan]]`` (undistorted) that the
+        target similarity is measured against; None reports no similarity.
+    undistort : RadialModel, optional
+        Radial correction applied to the measurements first (§V.B).
+    q : float
+        Process noise of the dot filters (pixels² per frame).
+    r_inlier, r_outlier : float
+        Measurement variance (pixels²) for an accepted location and for one SORT calls an outlier;
+        the large value makes the filter trust the outlier little without dropping the track.
+    window, n_sigma, min_band :
+        SORT parameters, see :class:`sw.sort.OutlierGate`.
+    borrow : {"frame", "eq16"}
+        How a dot that is missing or an outlier moves when the other dot is trusted. ``"eq16"``: by
+        the other dot's Eq. (15) velocity at frame j-1, as the paper. ``"frame"`` (default): by the
+        other dot's estimated displacement over the current frame, which keeps the dots' offset
+        fixed; Eq. (15) lags about 2.5 frames, so under acceleration the paper's rule drifts.
+    """
+
+    def __init__(self, reference=None, undistort=None, q=4.0, r_inlier=4.0, r_outlier=1e4,
+                 window=20, n_sigma=3.0, min_band=10.0, borrow="frame"):
+        if borrow not in ("frame", "eq16"):
+            raise ValueError(f"borrow must be 'frame' or 'eq16', got {borrow!r}")
+        self.borrow = borrow
+        self.reference = None if reference is None else np.asarray(reference, dtype=float)
+        if self.reference is not None and self.reference.shape != (2, 2):
+            raise ValueError("reference must be a 2x2 array of dot positions")
+        self.undistort = undistort
+        self.r = {INLIER: float(r_inlier), OUTLIER: float(r_outlier)}
+        self.filters = {d: DotFilter(q=q) for d in DOTS}
+        self.gates = {d: OutlierGate(window, n_sigma, min_band) for d in DOTS}
+
+    def step(self, red=None, cyan=None):
+        """Process one frame's dot centres (None where a dot was not detected).
+
+        Returns
+        -------
+        TargetEstimate
+        """
+        meas = {}
+        for name, z in zip(DOTS, (red, cyan), strict=True):
+            if z is not None:
+                z = np.asarray(z, dtype=float)
+                if z.shape != (2,) or not np.all(np.isfinite(z)):
+                    raise ValueError(f"{name} must be a finite (x, y) pair or None, got {z!r}")
+                if self.undistort is not None:
+                    z = self.undistort.undistort(z[None])[0]
+            meas[name] = z
+        status = {
+            d: MISSING if meas[d] is None else OUTLIER if self.gates[d].is_outlier(meas[d]) else INLIER
+            for d in DOTS
+        }
+        velocity = {d: self.filters[d].velocity() for d in DOTS}
+        before = {d: self.filters[d].t for d in DOTS}
+        # Trusted dots first, so that an untrusted one can borrow their motion in this frame.
+        for d in sorted(DOTS, key=lambda d: status[d] != INLIER):
+            other = DOTS[1 - DOTS.index(d)]
+            f = self.filters[d]
+            if status[d] == INLIER or status[other] != INLIER:
+                delta = velocity[d]
+            elif self.borrow == "eq16" or before[other] is None:
+                delta = velocity[other]  # Eq. (16)
+            else:
+                delta = self.filters[other].t - before[other]
+            f.predict(delta)
+            if meas[d] is not None:
+                f.update(meas[d], self.r[status[d]])
+            if f.initialised:
+                self.gates[d].push(meas[d] if meas[d] is not None else f.t)
+            f.commit()
+        return self._estimate(status)
+
+    def _estimate(self, status):
+        pos = {d: None if self.filters[d].t is None else tuple(float(v) for v in self.filters[d].t)
+               for d in DOTS}
+        if pos["red"] is None or pos["cyan"] is None:
+            return TargetEstimate(pos, status, False, "dot not yet acquired", None, None)
+        center = tuple((np.add(pos["red"], pos["cyan"]) / 2).tolist())
+        if self.reference is None:
+            return TargetEstimate(pos, status, False, "no reference pair", None, center)
+        sim = target_similarity(self.reference, [pos["red"], pos["cyan"]])
+        if sim is None:
+            return TargetEstimate(pos, status, False, "dots coincide", None, center)
+        return TargetEstimate(pos, status, True, "ok", sim, center)

@@ -1,0 +1,165 @@
+"""Per-dot Kalman filter (sw.kalman), SORT (sw.sort) and the two-dot tracker (sw.target),
+including the paper's Fig. 6 re-entry case and the abrupt-jump case of §VI.E."""
+
+import numpy as np
+import pytest
+
+from sw.kalman import DotFilter
+from sw.sort import OutlierGate
+from sw.target import INLIER, MISSING, OUTLIER, TargetTracker, target_similarity
+from sw.undistort import RadialModel
+
+OFFSET = np.array([50.0, 0.0])  # red is right of cyan
+
+
+def fig6_path():
+    """Target centre: a full circle (A to C), then an arc that takes the red dot out of the right
+    edge of the 640x480 image and back in lower down (D), then a leftward run."""
+    t = np.arange(120) / 120 * 2 * np.pi
+    circle = np.stack([320 + 120 * np.cos(t), 240 + 80 * np.sin(t)], axis=1)
+    s = np.linspace(0, np.pi, 120)
+    arc = np.stack([440 + 200 * np.sin(s), 240 + 70 * (1 - np.cos(s))], axis=1)
+    # Leave the arc at its final velocity, so that the path has no kink.
+    run = arc[-1] + np.arange(1, 40)[:, None] * (arc[-1] - arc[-2])
+    return np.concatenate([circle, arc, run])
+
+
+def track(tracker, red, cyan, visible_red, noise, seed):
+    rng = np.random.default_rng(seed)
+    out = []
+    for k in range(len(red)):
+        zr = red[k] + rng.normal(0, noise, 2) if visible_red[k] else None
+        out.append(tracker.step(zr, cyan[k] + rng.normal(0, noise, 2)))
+    return out
+
+
+def reentry_errors(borrow, seed, noise=0.7):
+    centre = fig6_path()
+    red, cyan = centre + OFFSET, centre - OFFSET
+    visible = red[:, 0] < 640
+    est = track(TargetTracker(borrow=borrow), red, cyan, visible, noise, seed)
+    gone = np.nonzero(~visible)[0]
+    assert 20 < len(gone) < 60 and np.all(np.diff(gone) == 1)  # one absence, C to D
+    back = gone[-1] + 1
+    err = [np.linalg.norm(np.subtract(e.positions["red"], r)) for e, r in zip(est, red, strict=True)]
+    assert all(est[k].status["red"] == MISSING for k in gone)
+    return np.array(err), back, est
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_fig6_reentry_within_4px(seed):
+    err, back, est = reentry_errors("frame", seed)
+    assert err[back] < 4.0
+    assert np.max(err[back - 5 : back + 10]) < 4.0
+    assert est[back].status["red"] == INLIER  # the re-entry agrees with the track: SORT accepts it
+    assert np.max(err[10:]) < 4.0
+
+
+def test_fig6_paper_rule_drifts_under_acceleration():
+    # Eq. (16) as written borrows a velocity lagging ~2.5 frames; on the arc it drifts well past 4 px.
+    err, back, _ = reentry_errors("eq16", 0)
+    assert err[back - 1] > 4.0
+
+
+def test_abrupt_jump_first_rejected_then_accepted():
+    tr = TargetTracker()
+    rng = np.random.default_rng(0)
+    red, cyan = np.array([300.0, 200.0]), np.array([250.0, 200.0])
+    for _ in range(30):
+        tr.step(red + rng.normal(0, 0.5, 2), cyan + rng.normal(0, 0.5, 2))
+    jump = np.array([60.0, 0.0])
+    status, pos = [], []
+    for _ in range(25):
+        e = tr.step(red + jump + rng.normal(0, 0.5, 2), cyan + jump + rng.normal(0, 0.5, 2))
+        status.append(e.status["red"])
+        pos.append(e.positions["red"][0])
+    first_ok = status.index(INLIER)
+    assert first_ok >= 2 and set(status[:first_ok]) == {OUTLIER}  # rejected at first
+    assert all(s == INLIER for s in status[first_ok:])  # then accepted for good
+    assert abs(pos[first_ok - 1] - 300) < 5  # outliers barely moved the estimate
+    assert abs(pos[-1] - 360) < 1.5  # and the filter has moved to the new place
+
+
+def test_missing_dot_follows_other_dot():
+    tr = TargetTracker()
+    for k in range(30):
+        tr.step((300.0 + 2 * k, 200.0), (250.0 + 2 * k, 200.0))
+    for k in range(30, 50):
+        e = tr.step(None, (250.0 + 2 * k, 200.0))
+    assert e.status == {"red": MISSING, "cyan": INLIER}
+    assert e.positions["red"] == pytest.approx((398.0, 200.0), abs=0.5)
+
+
+def test_target_similarity_against_reference():
+    ref = [[350.0, 240.0], [290.0, 240.0]]
+    tr = TargetTracker(reference=ref)
+    for _ in range(10):
+        e = tr.step((330.0, 260.0 - 30.0), (330.0, 260.0 + 30.0))  # half the distance, turned 90°
+    assert e.valid and e.reason == "ok"
+    assert e.similarity.scale == pytest.approx(1.0, abs=1e-6)
+    assert e.similarity.rotation_deg == pytest.approx(-90.0, abs=1e-6)
+    assert e.center == pytest.approx((330.0, 260.0))
+
+
+def test_target_not_acquired_and_no_reference():
+    tr = TargetTracker()
+    e = tr.step((1.0, 2.0), None)
+    assert not e.valid and e.reason == "dot not yet acquired" and e.positions["cyan"] is None
+    e = tr.step((1.0, 2.0), (5.0, 2.0))
+    assert not e.valid and e.reason == "no reference pair" and e.center == pytest.approx((3.0, 2.0))
+    assert target_similarity([[0, 0], [0, 0]], [[1, 1], [2, 2]]) is None
+
+
+def test_measurements_are_undistorted_first():
+    model = RadialModel((3e-4, 1.0, 0.0))
+    e = TargetTracker(undistort=model).step((600.0, 400.0), (100.0, 100.0))
+    np.testing.assert_allclose(e.positions["red"], model.undistort([[600.0, 400.0]])[0])
+
+
+def test_bad_measurements():
+    with pytest.raises(ValueError):
+        TargetTracker().step((1.0, 2.0, 3.0), None)
+    with pytest.raises(ValueError):
+        TargetTracker().step((np.nan, 2.0), None)
+    with pytest.raises(ValueError):
+        TargetTracker(borrow="other")
+
+
+def test_scalar_update_eq14():
+    f = DotFilter(q=1.0, p0=9.0)
+    f.update((10.0, 20.0), 1.0)  # initialises
+    f.predict((0.0, 0.0))
+    f.update((14.0, 16.0), 10.0)
+    k = 10.0 / 20.0
+    np.testing.assert_allclose(f.t, [10 + k * 4, 20 - k * 4])
+    np.testing.assert_allclose(f.p, [10.0 - k * 10.0] * 2)
+
+
+def test_velocity_eq15():
+    f = DotFilter()
+    for k in range(8):
+        f.predict((0.0, 0.0))
+        f.update((3.0 * k, -1.0 * k), 1e-9)
+        f.commit()
+    np.testing.assert_allclose(f.velocity(), [3.0, -1.0], atol=1e-6)
+    assert np.all(DotFilter().velocity() == 0)
+
+
+def test_sort_band_and_lower_limit():
+    g = OutlierGate(window=20, n_sigma=3.0, min_band=10.0)
+    assert not g.is_outlier((1e6, 1e6))  # nothing known yet
+    for k in range(30):
+        g.push((100.0 + (k % 2), 50.0))
+    mean, half = g.band()
+    np.testing.assert_allclose(mean, [100.5, 50.0])
+    np.testing.assert_allclose(half, [10.0, 10.0])  # 3·std = 1.5 is below the lower limit
+    assert not g.is_outlier((109.0, 55.0)) and g.is_outlier((111.0, 50.0)) and g.is_outlier((100.0, 61.0))
+    assert len(g) == 20
+    for k in range(20):
+        g.push((100.0 + 10 * (k % 2), 50.0))
+    assert g.band()[1][0] == pytest.approx(15.0)  # 3·std = 3·5
+
+
+def test_sort_parameters():
+    with pytest.raises(ValueError):
+        OutlierGate(window=1)
