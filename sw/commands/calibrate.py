@@ -1,0 +1,78 @@
+"""``heliovision calibrate IMAGES... --board COLSxROWS``: fit the radial correction α1..α3."""
+
+import json
+import re
+
+import cv2
+
+from sw.calibration import BoardNotFound, calibrate, find_corners
+from sw.cli import CommandError
+
+NAME = "calibrate"
+HELP = "fit the radial distortion correction (Eq. 7) from checkerboard photos"
+
+
+def add_arguments(parser):
+    parser.add_argument("images", nargs="+", metavar="IMAGE", help="photos of the checkerboard")
+    parser.add_argument("--board", required=True, metavar="COLSxROWS",
+                        help="inner corners per row and per column, e.g. 9x6 for a board of 10x7 squares")
+    parser.add_argument("--out", default="calib.json", help="calibration file to write (default calib.json)")
+
+
+def parse_board(text):
+    """``(cols, rows)`` of a ``COLSxROWS`` string."""
+    m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text)
+    if not m or min(int(m[1]), int(m[2])) < 2:
+        raise CommandError(f"--board must be COLSxROWS inner corners, both >= 2, got {text!r}")
+    return int(m[1]), int(m[2])
+
+
+def run(args):
+    board = parse_board(args.board)
+    views, used, skipped, size = [], [], [], None
+    for path in args.images:
+        image = cv2.imread(path, cv2.IMREAD_GRAYSCALE)
+        if image is None:
+            raise CommandError(f"cannot read image {path}")
+        shape = (image.shape[1], image.shape[0])
+        if size is not None and shape != size:
+            raise CommandError(f"{path} is {shape[0]}x{shape[1]}, the others {size[0]}x{size[1]}: "
+                               "calibrate images of one camera mode")
+        size = shape
+        try:
+            views.append(find_corners(image, board))
+            used.append(path)
+        except BoardNotFound:
+            skipped.append(path)
+    if not views:
+        raise CommandError(f"no {board[0]}x{board[1]} checkerboard found in any image")
+    cal = calibrate(views, board, size)
+    result = {
+        **cal.model.to_dict(),
+        "board": list(board),
+        "residual_before_px": cal.residual_before_px,
+        "residual_after_px": cal.residual_after_px,
+        "corners": cal.corners,
+        "images_used": used,
+        "images_skipped": skipped,
+    }
+    try:
+        with open(args.out, "w") as f:
+            json.dump(result, f, indent=1)
+            f.write("\n")
+    except OSError as exc:
+        raise CommandError(f"cannot write {args.out}: {exc.strerror}") from None
+    return {**result, "out": args.out}
+
+
+def text(result):
+    a1, a2, a3 = result["alpha"]
+    w, h = result["image_size"]
+    lines = [
+        f"alpha = ({a1:.6g}, {a2:.6g}, {a3:.6g}) for {w}x{h} images",
+        f"corner residual RMS {result['residual_before_px']:.3f} px before, "
+        f"{result['residual_after_px']:.3f} px after correction",
+        f"{len(result['images_used'])} image(s) used, {result['corners']} corners; wrote {result['out']}",
+    ]
+    lines += [f"no board found in {p}" for p in result["images_skipped"]]
+    return "\n".join(lines)
