@@ -7,4 +7,7 @@ updates one group and runs stay comparable.
 """
 
 GROUPS = [
+    "ransac",
+    "components",
+    "kalman",
 ]
