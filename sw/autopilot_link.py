@@ -63,6 +63,13 @@ class DriftReport:
 
     FORMAT = "<B4fHH"
 
+    @classmethod
+    def from_result(cls, result):
+        """Report of a :class:`sw.similarity.SimilarityResult`."""
+        sim = result.similarity
+        numbers = (sim.scale, sim.theta, sim.tx, sim.ty) if result.valid else (0.0,) * 4
+        return cls(result.valid, *numbers, min(result.inlier_count, 0xFFFF), min(result.matches, 0xFFFF))
+
 
 @dataclass(frozen=True)
 class TargetReport:
@@ -85,6 +92,17 @@ class TargetReport:
     cyan_y: float
 
     FORMAT = "<BB8f"
+
+    STATUS_CODES = {"inlier": 0, "outlier": 1, "missing": 2}
+
+    @classmethod
+    def from_estimate(cls, estimate):
+        """Report of a :class:`sw.target.TargetEstimate` (positions not yet known are sent as 0)."""
+        status = cls.STATUS_CODES[estimate.status["red"]] | cls.STATUS_CODES[estimate.status["cyan"]] << 2
+        sim = estimate.similarity
+        numbers = (sim.scale, sim.theta, sim.tx, sim.ty) if estimate.valid else (0.0,) * 4
+        dots = [v for d in ("red", "cyan") for v in (estimate.positions[d] or (0.0, 0.0))]
+        return cls(estimate.valid, status, *numbers, *dots)
 
 
 REPORTS = {TYPE_DRIFT: DriftReport, TYPE_TARGET: TargetReport}

@@ -17,6 +17,8 @@ from sw.autopilot_link import (
     crc16,
     encode,
 )
+from sw.similarity import estimate_similarity
+from sw.target import TargetTracker
 
 f32 = st.floats(-1e6, 1e6, width=32)
 u16 = st.integers(0, 65535)
@@ -112,3 +114,18 @@ def test_sync_split_across_chunks():
     assert d.feed(b"\x00" + pkt[:1]) == []
     (p,) = d.feed(pkt[1:])
     assert p.report.status == 5 and p.report.valid is True
+
+
+def test_reports_from_results():
+    src = np.array([[0.0, 0.0], [10.0, 0.0], [0.0, 10.0]])
+    rep = DriftReport.from_result(estimate_similarity(src, src * 2 + 1))
+    assert rep.valid and rep.scale == pytest.approx(2.0) and (rep.inliers, rep.matches) == (3, 3)
+    invalid = DriftReport.from_result(estimate_similarity(src[:1], src[:1]))
+    assert invalid == DriftReport(False, 0, 0, 0, 0, 0, 1)
+    tracker = TargetTracker(reference=[[10.0, 0.0], [0.0, 0.0]])
+    rep = TargetReport.from_estimate(tracker.step(None, (5.0, 6.0)))
+    assert not rep.valid and rep.status == 2 and (rep.red_x, rep.cyan_x, rep.cyan_y) == (0.0, 5.0, 6.0)
+    rep = TargetReport.from_estimate(tracker.step((25.0, 6.0), (5.0, 6.0)))
+    assert rep.valid and rep.status == 0 and rep.scale == pytest.approx(2.0)
+    (pkt,) = Decoder().feed(encode(rep, 3))
+    assert pkt.report == rep
