@@ -153,18 +153,22 @@ def test_calibrate_bad_board(capsys, board_images, board, message):
     assert code == 2 and message in err
 
 
-def test_calibrate_errors(capsys, tmp_path, board_images):
+def test_calibrate_errors(capfd, tmp_path, board_images):
+    # capfd: OpenCV writes its warnings to file descriptor 2, which capsys does not see.
     paths, blank = board_images
-    code, _, err = run(capsys, "calibrate", blank, "--board", "9x6", "--out", str(tmp_path / "c.json"))
+    code, _, err = run(capfd, "calibrate", blank, "--board", "9x6", "--out", str(tmp_path / "c.json"))
     assert code == 2 and "no 9x6 checkerboard found in any image" in err
-    code, _, err = run(capsys, "calibrate", str(tmp_path / "missing.png"), "--board", "9x6")
-    assert code == 2 and "cannot read image" in err
+    code, _, err = run(capfd, "calibrate", str(tmp_path / "missing.png"), "--board", "9x6")
+    assert code == 2 and "cannot read image" in err and "WARN" not in err
+    (tmp_path / "text.png").write_text("not an image")
+    code, _, err = run(capfd, "calibrate", str(tmp_path / "text.png"), "--board", "9x6")
+    assert code == 2 and "not an image format" in err
     small = str(tmp_path / "small.png")
     cv2.imwrite(small, np.zeros((100, 100), np.uint8))
     out_path = str(tmp_path / "c.json")
-    code, _, err = run(capsys, "calibrate", paths[0], small, "--board", "9x6", "--out", out_path)
+    code, _, err = run(capfd, "calibrate", paths[0], small, "--board", "9x6", "--out", out_path)
     assert code == 2 and "one camera mode" in err
     bad_out = str(tmp_path / "no" / "c.json")
-    code, _, err = run(capsys, "calibrate", paths[0], "--board", "9x6", "--out", bad_out)
+    code, _, err = run(capfd, "calibrate", paths[0], "--board", "9x6", "--out", bad_out)
     assert code == 2 and "cannot write" in err
     assert "Traceback" not in err

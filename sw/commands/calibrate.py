@@ -4,6 +4,7 @@ import json
 import re
 
 import cv2
+import numpy as np
 
 from sw.calibration import BoardNotFound, calibrate, find_corners
 from sw.cli import CommandError
@@ -27,13 +28,24 @@ def parse_board(text):
     return int(m[1]), int(m[2])
 
 
+def _read_gray(path):
+    # Decoding from bytes keeps OpenCV from printing its own warning for a missing file.
+    try:
+        with open(path, "rb") as f:
+            data = np.frombuffer(f.read(), np.uint8)
+    except OSError as exc:
+        raise CommandError(f"cannot read image {path}: {exc.strerror}") from None
+    image = cv2.imdecode(data, cv2.IMREAD_GRAYSCALE) if data.size else None
+    if image is None:
+        raise CommandError(f"cannot read image {path}: not an image format OpenCV decodes")
+    return image
+
+
 def run(args):
     board = parse_board(args.board)
     views, used, skipped, size = [], [], [], None
     for path in args.images:
-        image = cv2.imread(path, cv2.IMREAD_GRAYSCALE)
-        if image is None:
-            raise CommandError(f"cannot read image {path}")
+        image = _read_gray(path)
         shape = (image.shape[1], image.shape[0])
         if size is not None and shape != size:
             raise CommandError(f"{path} is {shape[0]}x{shape[1]}, the others {size[0]}x{size[1]}: "
