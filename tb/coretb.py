@@ -36,7 +36,7 @@ class CoreTB:
 
     def __init__(self, dut, pattern="none", seed=0, sources=("i",), sinks=("o",)):
         self.dut, self.pattern, self.seed = dut, pattern, seed
-        self.cycles = 0
+        self.cycles = self.latency = 0
         for name in sources:
             getattr(dut, f"{name}__valid").value = 0
             getattr(dut, f"{name}__payload").value = 0
@@ -64,7 +64,11 @@ class CoreTB:
                    for j, (name, words) in enumerate(inputs.items())]
         sinks = [streams.Sink(self.dut, name, self._pause(100 + j, period), count)
                  for j, (name, (_layout, count)) in enumerate(outputs.items())]
-        self.cycles = await streams.run(self.dut.clk, sources, sinks, timeout, settle)
+        await streams.run(self.dut.clk, sources, sinks, timeout, settle)
+        if sources and sinks and sources[0].first is not None and sinks[0].first is not None:
+            # From the first input transfer to the first and to the last output transfer.
+            self.latency = sinks[0].first - sources[0].first
+            self.cycles = sinks[0].last - sources[0].first + 1
         result = {}
         for sink, (name, (layout, count)) in zip(sinks, outputs.items()):
             if len(sink.words) != count:
@@ -72,3 +76,11 @@ class CoreTB:
             result[name] = payload.unpack(layout, sink.words)
         return result
 
+
+
+def report(tb, **values):
+    """Write the run's measurements (cycles, latency, extra values) where ``make bench`` asked."""
+    path = config().get("result")
+    if path:
+        with open(path, "w") as fh:
+            json.dump({"cycles": tb.cycles, "latency": tb.latency, **values}, fh)

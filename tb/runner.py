@@ -3,7 +3,8 @@
 ``build/verilog/<core>-<hash>.v`` and ``build/sim/<simulator>/<core>-<hash>[-waves]/`` hold one
 configuration each. Conversion is locked, so concurrent pytest-xdist workers build each file once.
 Each run prints the simulator and version it used and the seed, so that a failure can be replayed
-with ``HV_SEED=<seed>``.
+with ``HV_SEED=<seed>``; the simulator's output goes to ``sim-<pid>.log`` in the build directory and
+its last lines are part of the failure message.
 """
 
 import contextlib
@@ -14,6 +15,7 @@ import json
 import os
 import pathlib
 import random
+import time
 
 from hdl.verilog import to_verilog
 from tb import simulators
@@ -21,6 +23,7 @@ from tb import simulators
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 BUILD = ROOT / "build"
 TIMESCALE = ("1ns", "1ps")
+LOG_TAIL = 40
 
 
 @contextlib.contextmanager
@@ -59,6 +62,7 @@ def run(sim_name, core, factory, params, test_module, env=None, seed=None):
 
     ``factory`` is ``"module:attr"``; ``env`` is passed to the cocotb process (tests read their
     configuration from ``HV_TEST``, a JSON object). Raises ``AssertionError`` when a test fails.
+    Returns the wall time of the simulation alone (without conversion and build), in seconds.
     """
     from cocotb_tools.runner import get_runner
 
@@ -84,15 +88,20 @@ def run(sim_name, core, factory, params, test_module, env=None, seed=None):
         print(f"[heliovision] {core} ({src.name}) on {sim}, seed {seed}")
         extra = {"HV_TEST": json.dumps(env or {}), "PYTHONPATH": str(ROOT)}
         results = build_dir / f"results-{os.getpid()}.xml"
+        log = build_dir / f"sim-{os.getpid()}.log"
+        t0 = time.perf_counter()
         try:
             runner.test(test_module=test_module, hdl_toplevel=core, hdl_toplevel_lang="verilog",
                         build_dir=build_dir,
                         test_dir=build_dir, seed=seed, waves=waves, extra_env=extra,
-                        timescale=TIMESCALE, results_xml=str(results))
+                        timescale=TIMESCALE, results_xml=str(results), log_file=log)
         except SystemExit as exc:
+            tail = "\n".join(log.read_text(errors="replace").splitlines()[-LOG_TAIL:])
             raise AssertionError(
-                f"cocotb {test_module} failed on {sim} (seed {seed}; replay with HV_SEED={seed})"
+                f"cocotb {test_module} failed on {sim} (seed {seed}; replay with HV_SEED={seed}); "
+                f"log {log}, last lines:\n{tail}"
             ) from exc
+        seconds = time.perf_counter() - t0
     finally:
         for k, v in saved.items():
             if v is None:
@@ -102,4 +111,4 @@ def run(sim_name, core, factory, params, test_module, env=None, seed=None):
     if waves:
         wave = build_dir / ("dump.fst" if sim.name == "verilator" else f"{core}.fst")
         print(f"[heliovision] waveform: {wave}")
-    return seed
+    return seconds

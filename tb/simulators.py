@@ -51,7 +51,7 @@ def _version(cmd, pattern):
 def icarus():
     path = shutil.which("iverilog")
     if not path:
-        raise SimulatorMissing("Icarus Verilog (iverilog) is not on PATH; install it, e.g. apt install iverilog")
+        raise SimulatorMissing("Icarus Verilog (iverilog) is not on PATH; install it: apt install iverilog")
     ver, text = _version([path, "-V"], r"version (\d+\.\d+)")
     if ver is None or ver < MIN_ICARUS:
         raise SimulatorMissing(f"{path} is {text or 'of unknown version'}; Icarus >= 11.0 is needed")

@@ -1,13 +1,14 @@
 """cocotb drivers for valid/ready streams: a source, a sink, seeded pause patterns and one run loop.
 
-All streams of a testbench are serviced by one coroutine, once per clock: it samples handshakes in
-the ReadOnly phase (the values the DUT sees at the coming edge) and drives new values after the edge.
+All streams of a testbench are serviced by one coroutine, once per clock edge: it first samples the
+handshake of the edge (at ``RisingEdge`` both simulators show the values the DUT sampled, before the
+edge's register updates) and then drives the values for the next edge.
 Per-cycle work is a few attribute reads; payloads are packed before and unpacked after the run
 (:mod:`tb.payload`).
 """
 
 import numpy as np
-from cocotb.triggers import ReadOnly, RisingEdge
+from cocotb.triggers import RisingEdge
 
 #: Named pause patterns: fraction of idle cycles on a source / not-ready cycles on a sink, and burst
 #: length (idle cycles come in runs of 1..burst).
@@ -51,15 +52,18 @@ class Source:
         self.payload = getattr(dut, f"{name}__payload")
         self.words, self.pause = list(words), pause
         self.sent, self._driving, self._taken = 0, False, False
+        self.first = None                   # cycle of the first transfer
         self.valid.value = 0
 
     @property
     def done(self):
         return self.sent == len(self.words)
 
-    def sample(self):
+    def sample(self, cycle):
         self._taken = self._driving and bool(self.ready.value)
-        self.sent += self._taken
+        if self._taken:
+            self.sent += 1
+            self.first = cycle if self.first is None else self.first
 
     def drive(self, cycle):
         if self._driving and not self._taken:
@@ -81,15 +85,18 @@ class Sink:
         self.payload = getattr(dut, f"{name}__payload")
         self.pause, self.expect = pause, expect
         self.words, self._ready = [], False
+        self.first = None                   # cycle of the first transfer
         self.ready.value = 0
 
     @property
     def done(self):
         return len(self.words) >= self.expect
 
-    def sample(self):
+    def sample(self, cycle):
         if self._ready and self.valid.value:
             self.words.append(int(self.payload.value))
+            self.first = cycle if self.first is None else self.first
+            self.last = cycle
 
     def drive(self, cycle):
         ready = not self.pause[cycle % len(self.pause)]
@@ -105,13 +112,13 @@ async def run(clk, sources, sinks, timeout, settle=0):
     progress of every stream, so that a hang is a clear failure, not a stuck simulation.
     Runs ``settle`` further cycles at the end so that sinks can show extra, unexpected words.
     """
-    ro, edge = ReadOnly(), RisingEdge(clk)
+    edge = RisingEdge(clk)
     streams = [*sources, *sinks]
     cycle, tail = 0, None
     while True:
-        await ro
+        await edge
         for s in streams:
-            s.sample()
+            s.sample(cycle)
         if tail is None and all(s.done for s in streams):
             tail = cycle + settle
         if tail is not None and cycle >= tail:
@@ -120,7 +127,6 @@ async def run(clk, sources, sinks, timeout, settle=0):
             progress = [f"source sent {s.sent}/{len(s.words)}" for s in sources]
             progress += [f"sink got {len(s.words)}/{s.expect}" for s in sinks]
             raise TimeoutError(f"streams stalled after {cycle} cycles: {'; '.join(progress)}")
-        await edge
         cycle += 1
         for s in streams:
             s.drive(cycle)

@@ -36,7 +36,7 @@ def test_model_rejects_bad_input():
 # --- RTL -----------------------------------------------------------------------------------------
 
 async def _run(dut):
-    from tb.coretb import CoreTB, config
+    from tb.coretb import CoreTB, config, report
 
     cfg = config()
     frames = frames_for(cfg)
@@ -46,12 +46,14 @@ async def _run(dut):
     words = payload_words(layout_in, data, np.concatenate(sof), np.concatenate(eol))
     tb = CoreTB(dut, cfg["pattern"], cfg["seed"])
     await tb.reset()
-    got = (await tb.stream({"i": words}, {"o": (layout_out, len(words))}, timeout=20 * len(words) + 1000))["o"]
+    got = await tb.stream({"i": words}, {"o": (layout_out, len(words))}, timeout=20 * len(words) + 1000)
+    got = got["o"]
     shape = frames.shape[:3]
     expected = rgb2gray(frames)
     if cfg.get("corrupt"):
         got["data"][cfg["corrupt"]] ^= 1
     compare_frames("rgb2gray", expected, got["data"].reshape(shape))
+    report(tb, pixels=int(np.prod(shape)))
     markers = np.stack([np.concatenate(sof), np.concatenate(eol)], -1).reshape(*shape, 2)
     compare_frames("rgb2gray markers", markers, np.stack([got["sof"], got["eol"]], -1).reshape(*shape, 2))
 

@@ -7,6 +7,9 @@ updates one group and runs stay comparable.
 """
 
 GROUPS = [
+    "rgb2gray",
+    "window",
+    "sim",
     "ransac",
     "components",
     "kalman",

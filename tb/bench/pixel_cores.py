@@ -1,0 +1,16 @@
+"""Shared measurement of pixel-stream cores: one unstalled 640×480 frame through the cocotb bench."""
+
+import json
+import tempfile
+
+from tb import runner
+
+
+def measure(sim, core, factory, params, test_module, **cfg):
+    """Run one configured bench; its report plus the simulation's wall time (``seconds``)."""
+    with tempfile.NamedTemporaryFile(suffix=".json") as fh:
+        wall = runner.run(sim, core, factory, params, test_module, env={**cfg, "result": fh.name}, seed=1)
+        result = json.loads(open(fh.name).read())
+    result["seconds"] = wall
+    result["cycles_per_pixel"] = (result["cycles"] - result["latency"]) / result["pixels"]
+    return result
