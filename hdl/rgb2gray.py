@@ -1,10 +1,11 @@
 """RGB → grayscale conversion, 1 pixel per clock. Spec: ``docs/rgb2gray.md``."""
 
-from amaranth import Module, Signal
+from amaranth import Module
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
 from hdl.model.rgb2gray import WEIGHTS
+from hdl.pipeline import Pipeline
 from hdl.pixel import RGBLayout, pixel_stream
 
 
@@ -28,18 +29,8 @@ class RGBToGray(wiring.Component):
     def elaborate(self, platform):
         m = Module()
         wr, wg, wb = WEIGHTS
-        en = Signal()
-        m.d.comb += [en.eq(~self.o.valid | self.o.ready), self.i.ready.eq(en)]
-
+        p = Pipeline(m, self.i, self.o)
         px = self.i.payload
-        pr, pg, pb = Signal(16), Signal(16), Signal(15)
-        v1, sof1, eol1 = Signal(), Signal(), Signal()
-        with m.If(en):
-            m.d.sync += [
-                pr.eq(px.data.r * wr), pg.eq(px.data.g * wg), pb.eq(px.data.b * wb),
-                v1.eq(self.i.valid), sof1.eq(px.sof), eol1.eq(px.eol),
-                self.o.payload.data.eq((pr + pg + pb + 128) >> 8),
-                self.o.payload.sof.eq(sof1), self.o.payload.eol.eq(eol1),
-                self.o.valid.eq(v1),
-            ]
+        s1 = p.stage(r=px.data.r * wr, g=px.data.g * wg, b=px.data.b * wb, sof=px.sof, eol=px.eol)
+        p.output(data=(s1.r + s1.g + s1.b + 128) >> 8, sof=s1.sof, eol=s1.eol)
         return m

@@ -4,6 +4,7 @@ Every generator takes ``(height, width, seed)`` and returns a uint8 array; :func
 name so that tests can parametrise over kinds.
 """
 
+import cv2
 import numpy as np
 
 
@@ -16,10 +17,11 @@ def noise(h, w, seed):
 
 
 def texture(h, w, seed):
-    """Multi-octave value noise with a few blobs and a saturated patch: a natural-looking scene."""
+    """A natural-looking scene: multi-octave value noise (clouds), tilted rectangles (corners and
+    edges at every orientation), flat discs, sensor noise and a saturated patch."""
     rng = _rng(seed)
     acc = np.zeros((h, w))
-    for octave in range(1, 6):
+    for octave in range(1, 8):
         cells = 2 ** octave
         coarse = rng.random((cells + 1, cells + 1))
         ys = np.linspace(0, cells, h, endpoint=False)
@@ -30,13 +32,20 @@ def texture(h, w, seed):
         b = coarse[y0][:, x0 + 1]
         c = coarse[y0 + 1][:, x0]
         d = coarse[y0 + 1][:, x0 + 1]
-        acc += (a * (1 - fx) * (1 - fy) + b * fx * (1 - fy) + c * (1 - fx) * fy + d * fx * fy) / octave
+        acc += (a * (1 - fx) * (1 - fy) + b * fx * (1 - fy) + c * (1 - fx) * fy + d * fx * fy) / octave ** 0.5
     acc = (acc - acc.min()) / (np.ptp(acc) or 1.0)
     img = acc * 230 + rng.normal(0, 4, (h, w))
-    yy, xx = np.mgrid[0:h, 0:w]
-    for _ in range(4):                                        # bright and dark discs: corners, edges
-        cy, cx, r = rng.integers(0, h), rng.integers(0, w), rng.integers(2, max(3, min(h, w) // 5))
-        img[(yy - cy) ** 2 + (xx - cx) ** 2 < r * r] = rng.choice([10.0, 250.0])
+    scale = min(h, w)
+    for _ in range(max(1, h * w // 3000)):                # man-made structure: tilted rectangles
+        cx, cy = rng.uniform(0, w), rng.uniform(0, h)
+        a, b = rng.uniform(0.01, 0.08, 2) * scale + 1
+        t = rng.uniform(0, np.pi)
+        corners = np.array([[-a, -b], [a, -b], [a, b], [-a, b]]) @ [[np.cos(t), np.sin(t)], [-np.sin(t), np.cos(t)]]
+        poly = np.round(corners + [cx, cy]).astype(np.int32)
+        cv2.fillPoly(img, [poly], float(rng.uniform(0, 255)) + rng.normal(0, 8))
+    for _ in range(4):                                    # flat bright and dark discs
+        centre = (int(rng.integers(0, w)), int(rng.integers(0, h)))
+        cv2.circle(img, centre, int(rng.integers(2, max(3, scale // 5))), rng.choice([10.0, 250.0]), -1)
     img[: max(1, h // 8), : max(1, w // 8)] = 300                # saturated corner patch
     return np.clip(img, 0, 255).astype(np.uint8)
 

@@ -5,36 +5,10 @@ import pytest
 
 from hdl.model.pixel import frame_to_transfers, split_frames
 from hdl.model.window import windows
-from tb import images, runner
+from tb import runner
+from tb.faults import transfers
 
 KINDS = ["noise", "texture", "edges", "checkerboard", "flat", "black", "white"]
-
-
-def transfers(cfg):
-    """Transfer arrays for the configured frames, with the configured framing faults injected."""
-    h, w = cfg["size"][1], cfg["size"][0]
-    rng = np.random.default_rng(cfg["seed"])
-    parts = []
-    for j, kind in enumerate(cfg["kinds"]):
-        d, s, e = frame_to_transfers(images.make(kind, h, w, cfg["seed"] + j))
-        fault = cfg.get("faults", [None] * len(cfg["kinds"]))[j]
-        if fault == "short":                      # the next frame's sof arrives early
-            cut = int(rng.integers(1, h * w))
-            d, s, e = d[:cut], s[:cut], e[:cut]
-        elif fault == "bad_eol":                  # a line that is one pixel short
-            pos = int(rng.integers(0, h)) * w + w - 2
-            e = e.copy()
-            e[pos] = True
-        elif fault == "junk":                     # pixels before the frame, without sof
-            junk = int(rng.integers(1, 3 * w))
-            d = np.concatenate([rng.integers(0, 256, junk), d])
-            s = np.concatenate([np.zeros(junk, bool), s])
-            e = np.concatenate([np.zeros(junk, bool), e])
-        elif fault == "long":                     # an extra line after the frame
-            d = np.concatenate([d, d[:w]])
-            s, e = np.concatenate([s, np.zeros(w, bool)]), np.concatenate([e, e[:w]])
-        parts.append((d, s, e))
-    return [np.concatenate(p) for p in zip(*parts)]
 
 
 async def _run(dut):

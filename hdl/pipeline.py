@@ -1,0 +1,62 @@
+"""Fixed-latency pipelines between two streams that stall as a whole."""
+
+from types import SimpleNamespace
+
+from amaranth import Shape, Signal
+from amaranth.hdl import Value
+
+
+class Pipeline:
+    """Build a pipeline from ``i`` to ``o`` one registered stage at a time.
+
+    Every stage register loads when ``en = (~o.valid | o.ready) & ~hold``; ``i.ready`` is ``en``,
+    so a stalled output holds the whole pipeline and no transfer is lost or repeated.
+
+    Parameters
+    ----------
+    m : Module
+    i : stream interface (the input, as seen from inside the component)
+    o : stream interface (the output)
+    hold : Value, optional
+        An extra stall condition (it must not depend on ``i.valid`` combinationally).
+
+    Examples
+    --------
+    ``s1 = p.stage(a=i.payload.data * 3)``, then ``p.output(data=s1.a + 1)``: two cycles of latency.
+    """
+
+    def __init__(self, m, i, o, hold=0):
+        self.m, self.o = m, o
+        self.en = Signal()
+        m.d.comb += [self.en.eq((~o.valid | o.ready) & ~hold), i.ready.eq(self.en)]
+        self._valid = i.valid
+        self._stage_valid = {}
+        self.latency = 0
+
+    def stage(self, **values):
+        """Register ``values`` (name → value) as the next stage; returns them as attributes."""
+        regs = {}
+        for name, value in values.items():
+            value = Value.cast(value)
+            regs[name] = reg = Signal(Shape.cast(value.shape()), name=f"s{self.latency + 1}_{name}")
+            with self.m.If(self.en):
+                self.m.d.sync += reg.eq(value)
+        valid = Signal(name=f"s{self.latency + 1}_valid")
+        with self.m.If(self.en):
+            self.m.d.sync += valid.eq(self._valid)
+        self._valid = valid
+        self.latency += 1
+        ns = SimpleNamespace(**regs)
+        self._stage_valid[id(ns)] = valid
+        return ns
+
+    def valid_at(self, stage):
+        """Whether ``stage`` (a value returned by :meth:`stage`) holds a transfer."""
+        return self._stage_valid[id(stage)]
+
+    def output(self, **fields):
+        """Register ``fields`` of ``o.payload`` as the last stage."""
+        with self.m.If(self.en):
+            self.m.d.sync += [getattr(self.o.payload, k).eq(v) for k, v in fields.items()]
+            self.m.d.sync += self.o.valid.eq(self._valid)
+        self.latency += 1
