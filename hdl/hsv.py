@@ -1,0 +1,81 @@
+"""RGB → HSV conversion, 5-stage pipeline, 1 pixel per clock. Spec: ``docs/hsv.md``."""
+
+from amaranth import Cat, Module, Mux, Signal
+from amaranth.lib import data, wiring
+from amaranth.lib.memory import Memory
+from amaranth.lib.wiring import In, Out
+
+from hdl.model.hsv import HUE_TABLE, SAT_TABLE, SHIFT
+from hdl.pipeline import Pipeline
+from hdl.pixel import RGBLayout, pixel_stream
+
+
+class HSVLayout(data.StructLayout):
+    """24-bit HSV pixel: ``h`` (0..255 over the full circle) is the least significant byte."""
+
+    def __init__(self):
+        super().__init__({"h": 8, "s": 8, "v": 8})
+
+
+class RGBToHSV(wiring.Component):
+    """Integer HSV as OpenCV's ``COLOR_RGB2HSV_FULL``, without dividers.
+
+    Saturation and hue are products with reciprocals read from two 256-entry ROMs
+    (``lib.memory``, synchronous read). Stages: (1) max, min, which channel is the max;
+    (2) difference, hue numerator, ROM reads; (3) products; (4) rounding; (5) hue wrap and output
+    register. The whole pipeline stalls when ``o`` is not ready (:class:`hdl.pipeline.Pipeline`).
+    Markers pass through unchanged.
+
+    Attributes
+    ----------
+    i : In(pixel_stream(RGBLayout()))
+    o : Out(pixel_stream(HSVLayout()))
+    """
+
+    LATENCY = 5
+
+    def __init__(self):
+        super().__init__({"i": In(pixel_stream(RGBLayout())), "o": Out(pixel_stream(HSVLayout()))})
+
+    def elaborate(self, platform):
+        m = Module()
+        rgb_to_hsv(m, self.i, self.o)
+        return m
+
+
+def rgb_to_hsv(m, i, o):
+    """Add the :class:`RGBToHSV` pipeline from stream ``i`` to stream ``o`` to module ``m``.
+
+    A function rather than a submodule so that composite cores stay one flat Verilog module.
+    """
+    m.submodules.sat_rom = sat_rom = Memory(shape=20, depth=256, init=[int(x) for x in SAT_TABLE])
+    m.submodules.hue_rom = hue_rom = Memory(shape=18, depth=256, init=[int(x) for x in HUE_TABLE])
+    sat_rd, hue_rd = sat_rom.read_port(), hue_rom.read_port()
+    p = Pipeline(m, i, o)
+    px = i.payload
+    r, g, b = px.data.r, px.data.g, px.data.b
+
+    # Stage 1: max and min; ties choose R, then G (as the model's hue_numerator).
+    gb_max, gb_min = Mux(g > b, g, b), Mux(g < b, g, b)
+    r_max = r >= gb_max
+    s1 = p.stage(r=r, g=g, b=b, v=Mux(r_max, r, gb_max), mn=Mux(r <= gb_min, r, gb_min),
+                 sel=Mux(r_max, 0, Mux(g >= b, 1, 2)), sof=px.sof, eol=px.eol)
+
+    # Stage 2: difference and sextant numerator (signed, -255..1275); the ROMs latch the
+    # reciprocals of v and of the difference in the same clock.
+    d = Signal(8)
+    m.d.comb += [d.eq(s1.v - s1.mn), sat_rd.addr.eq(s1.v), hue_rd.addr.eq(d),
+                 sat_rd.en.eq(p.en), hue_rd.en.eq(p.en)]
+    hn = Mux(s1.sel == 0, s1.g - s1.b, Mux(s1.sel == 1, s1.b - s1.r + 2 * d, s1.r - s1.g + 4 * d))
+    s2 = p.stage(d=d, hn=hn, v=s1.v, sof=s1.sof, eol=s1.eol)
+
+    # Stage 3: the two products (one DSP multiply each).
+    s3 = p.stage(sp=s2.d * sat_rd.data, hp=s2.hn * hue_rd.data, v=s2.v, sof=s2.sof, eol=s2.eol)
+
+    # Stage 4: round to nearest, ties up (the arithmetic shift floors).
+    half = 1 << (SHIFT - 1)
+    s4 = p.stage(s=(s3.sp + half) >> SHIFT, h=(s3.hp + half) >> SHIFT, v=s3.v, sof=s3.sof, eol=s3.eol)
+
+    # Stage 5: hue modulo 256 (its low byte) wraps the negative hues of magenta-red through 0.
+    p.output(data=Cat(s4.h[:8], s4.s[:8], s4.v), sof=s4.sof, eol=s4.eol)
+    assert p.latency == RGBToHSV.LATENCY
