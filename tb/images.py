@@ -92,3 +92,28 @@ def make(kind, h, w, seed=0):
 def make_rgb(kind, h, w, seed=0):
     """Colour image: three independently seeded planes of the named kind (flat kinds stay grey)."""
     return np.stack([make(kind, h, w, seed * 3 + c) for c in range(3)], axis=-1)
+
+
+#: Saturated RGB colours for the discs of :func:`colour_discs`: the paper's red and cyan first.
+DISC_COLOURS = ((220, 30, 40), (30, 200, 210), (40, 190, 50), (40, 60, 220), (230, 210, 40),
+                (210, 40, 200), (240, 130, 20), (235, 25, 120))
+
+
+def colour_discs(h, w, seed):
+    """RGB scene of a target-tracking test: coloured discs (some cut by the image edges) on a
+    dull textured background, with a sprinkling of saturated noise pixels."""
+    rng = _rng(seed)
+    grey = texture(h, w, seed).astype(float)
+    tint = rng.uniform(0.8, 1.0, 3)                       # a weakly coloured, low-saturation scene
+    img = grey[..., None] * tint * 0.8 + 20
+    yy, xx = np.mgrid[0:h, 0:w]
+    for k in range(len(DISC_COLOURS) + 2):
+        colour = np.array(DISC_COLOURS[k % len(DISC_COLOURS)], float)
+        r = rng.uniform(0.08, 0.25) * min(h, w) + 1
+        cy, cx = rng.uniform(-r / 2, h + r / 2), rng.uniform(-r / 2, w + r / 2)
+        shade = rng.uniform(0.7, 1.1)                     # lighting varies; the hue stays
+        img[(yy - cy) ** 2 + (xx - cx) ** 2 < r * r] = colour * shade
+    img += rng.normal(0, 3, img.shape)
+    noise = rng.random((h, w)) < 0.01
+    img[noise] = np.array(DISC_COLOURS)[rng.integers(0, len(DISC_COLOURS), int(noise.sum()))]
+    return np.clip(img, 0, 255).astype(np.uint8)
