@@ -1,0 +1,43 @@
+"""Golden model of ``hdl.colour_class`` (spec: ``docs/colour_class.md``)."""
+
+import numpy as np
+
+MAX_CLASSES = 8
+#: Column order of a threshold table row.
+FIELDS = ("h_lo", "h_hi", "s_lo", "s_hi", "v_lo", "v_hi")
+
+
+def threshold_table(classes):
+    """``(8, 6)`` int array and the 8-bit enable mask from a list of up to 8 class dicts.
+
+    Each dict has ``"h"``, ``"s"`` and ``"v"``: ``[lo, hi]`` inclusive bounds, 0..255. Unused
+    rows are zero and disabled.
+    """
+    if len(classes) > MAX_CLASSES:
+        raise ValueError(f"at most {MAX_CLASSES} classes, got {len(classes)}")
+    table = np.zeros((MAX_CLASSES, 6), np.int64)
+    for k, c in enumerate(classes):
+        row = [v for ch in "hsv" for v in c[ch]]
+        if len(row) != 6 or any(not isinstance(v, int) or not 0 <= v <= 255 for v in row):
+            raise ValueError(f"class {k}: h, s and v must be [lo, hi] integer pairs in 0..255")
+        table[k] = row
+    return table, (1 << len(classes)) - 1
+
+
+def in_class(hsv, row):
+    """Boolean map of one class: S and V within ``[lo, hi]``; H within ``[lo, hi]`` when
+    ``lo <= hi``, else ``H >= lo or H <= hi`` (the range wraps through 0)."""
+    h, s, v = (np.asarray(hsv)[..., c].astype(np.int64) for c in range(3))
+    h_lo, h_hi, s_lo, s_hi, v_lo, v_hi = (int(x) for x in row)
+    hue = ((h >= h_lo) & (h <= h_hi)) if h_lo <= h_hi else ((h >= h_lo) | (h <= h_hi))
+    return hue & (s >= s_lo) & (s <= s_hi) & (v >= v_lo) & (v <= v_hi)
+
+
+def classify(hsv, table, enable):
+    """uint8 class mask of ``(..., 3)`` HSV pixels: bit k set when class k is enabled and matches."""
+    hsv = np.asarray(hsv)
+    mask = np.zeros(hsv.shape[:-1], np.uint8)
+    for k in range(MAX_CLASSES):
+        if enable >> k & 1:
+            mask |= in_class(hsv, table[k]).astype(np.uint8) << k
+    return mask

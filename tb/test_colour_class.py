@@ -1,0 +1,116 @@
+"""Colour classifier: golden model vs cv2.inRange, RTL vs golden model under stalls."""
+
+import cv2
+import numpy as np
+import pytest
+
+from hdl.model.colour_class import FIELDS, MAX_CLASSES, classify, threshold_table
+from hdl.model.hsv import rgb2hsv
+from hdl.model.pixel import frame_to_transfers
+from tb import images, runner
+from tb.scoreboard import compare_frames
+
+#: Eight classes active at once, overlapping on purpose: red wraps through hue 0, class 6 takes
+#: every saturated colour, class 7 bright unsaturated pixels of any hue (a full-circle wrap).
+TEST_CLASSES = [
+    {"name": "red", "h": [240, 12], "s": [120, 255], "v": [80, 255]},
+    {"name": "cyan", "h": [115, 140], "s": [120, 255], "v": [80, 255]},
+    {"name": "green", "h": [70, 100], "s": [120, 255], "v": [60, 255]},
+    {"name": "blue", "h": [155, 180], "s": [120, 255], "v": [60, 255]},
+    {"name": "yellow", "h": [30, 50], "s": [120, 255], "v": [80, 255]},
+    {"name": "magenta", "h": [200, 225], "s": [120, 255], "v": [60, 255]},
+    {"name": "saturated", "h": [0, 255], "s": [150, 255], "v": [60, 255]},
+    {"name": "bright", "h": [128, 127], "s": [0, 60], "v": [180, 255]},
+]
+
+
+def threshold_word(table):
+    """The integer the ``thresholds`` port takes for an ``(8, 6)`` threshold table."""
+    from hdl.colour_class import thresholds_port
+    from tb.payload import pack
+
+    table = np.asarray(table)
+    return pack(thresholds_port(), **{f: table[None, :, j] for j, f in enumerate(FIELDS)})[0]
+
+
+def in_range(hsv, c):
+    """The mask of one class from ``cv2.inRange``; a wrapping hue range is two ranges."""
+    (h0, h1), (s0, s1), (v0, v1) = c["h"], c["s"], c["v"]
+    spans = [(h0, h1)] if h0 <= h1 else [(h0, 255), (0, h1)]
+    return np.any([cv2.inRange(hsv, np.array([a, s0, v0], np.uint8), np.array([b, s1, v1], np.uint8))
+                   for a, b in spans], axis=0)
+
+
+def test_model_equals_cv2_inrange():
+    rgb = np.concatenate([images.colour_discs(120, 160, s) for s in range(3)])
+    hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV_FULL)
+    hsv[:8] = np.random.default_rng(0).integers(0, 256, (8, 160, 3))
+    table, enable = threshold_table(TEST_CLASSES)
+    mask = classify(hsv, table, enable)
+    for k, c in enumerate(TEST_CLASSES):
+        bit = (mask >> k & 1).astype(bool)
+        assert np.array_equal(bit, in_range(hsv, c)), c["name"]
+        assert bit.any(), f"{c['name']} never matches: the test image does not exercise it"
+    assert (np.unpackbits(mask[..., None], axis=-1).sum(-1) >= 2).any()     # overlapping classes
+
+
+def test_model_disabled_classes_and_bad_tables():
+    hsv = np.array([[[0, 255, 255]]], np.uint8)
+    table, enable = threshold_table(TEST_CLASSES)
+    assert classify(hsv, table, enable)[0, 0] == 0b1000001
+    assert classify(hsv, table, enable & ~1)[0, 0] == 0b1000000
+    with pytest.raises(ValueError):
+        threshold_table(TEST_CLASSES + TEST_CLASSES[:1])
+    with pytest.raises(ValueError):
+        threshold_table([{"h": [0, 256], "s": [0, 1], "v": [0, 1]}])
+
+
+# --- RTL -----------------------------------------------------------------------------------------
+
+def stimulus(seed):
+    """HSV frames: random values, values at and next to every threshold, a disc scene."""
+    rng = np.random.default_rng(seed)
+    random = rng.integers(0, 256, (32, 48, 3))
+    table, _ = threshold_table(TEST_CLASSES)
+    edges = np.unique(np.clip(np.concatenate([table.ravel() + d for d in (-1, 0, 1)]), 0, 255))
+    near = rng.choice(edges, (32, 48, 3))
+    return np.stack([random, near, rgb2hsv(images.colour_discs(32, 48, seed))]).astype(np.uint8)
+
+
+async def _run(dut):
+    from hdl.hsv import HSVLayout
+    from hdl.pixel import PixelLayout
+    from tb.coretb import CoreTB, config
+    from tb.payload import pack
+
+    cfg = config()
+    frames = stimulus(cfg["seed"])
+    table, enable = threshold_table(TEST_CLASSES)
+    enable &= cfg["enable"]
+    data, sof, eol = (np.concatenate(x) for x in zip(*(frame_to_transfers(f) for f in frames)))
+    words = pack(PixelLayout(HSVLayout()), data__h=data[:, 0], data__s=data[:, 1], data__v=data[:, 2],
+                 sof=sof, eol=eol)
+    tb = CoreTB(dut, cfg["pattern"], cfg["seed"])
+    dut.thresholds.value = threshold_word(table)
+    dut.enable.value = enable
+    await tb.reset()
+    got = (await tb.stream({"i": words}, {"o": (PixelLayout(8), len(words))},
+                           timeout=20 * len(words) + 1000))["o"]
+    shape = frames.shape[:3]
+    compare_frames("class mask", classify(frames, table, enable), got["data"].reshape(shape))
+    compare_frames("class markers", np.stack([sof, eol], -1).reshape(*shape, 2),
+                   np.stack([got["sof"], got["eol"]], -1).reshape(*shape, 2))
+
+
+try:
+    import cocotb
+
+    run_classes = cocotb.test()(_run)
+except ImportError:  # pragma: no cover - cocotb is a test dependency
+    pass
+
+
+@pytest.mark.parametrize("pattern,enable", [("random", (1 << MAX_CLASSES) - 1), ("bursty", 0b10110101)])
+def test_rtl_matches_model(sim, pattern, enable):
+    runner.run(sim, "colour_class", "hdl.colour_class:ColourClassifier", {}, "tb.test_colour_class",
+               env={"pattern": pattern, "enable": enable, "seed": 31})
