@@ -37,6 +37,7 @@ class CoreTB:
     def __init__(self, dut, pattern="none", seed=0, sources=("i",), sinks=("o",)):
         self.dut, self.pattern, self.seed = dut, pattern, seed
         self.cycles = self.latency = 0
+        self.transfer_cycles = {}           # port name → cycle of each transfer of the last run
         for name in sources:
             getattr(dut, f"{name}__valid").value = 0
             getattr(dut, f"{name}__payload").value = 0
@@ -57,21 +58,23 @@ class CoreTB:
         """Drive ``inputs`` and collect ``outputs``; returns ``{name: unpacked fields}``.
 
         ``inputs`` maps port name → list of packed words; ``outputs`` maps port name →
-        ``(layout, count)``. Every stream gets a pause pattern of its own.
+        ``(layout, expect)`` with ``expect`` as for :class:`tb.streams.Sink`. Every stream gets a
+        pause pattern of its own.
         """
         period = 4093
         sources = [streams.Source(self.dut, name, words, self._pause(j, period))
                    for j, (name, words) in enumerate(inputs.items())]
-        sinks = [streams.Sink(self.dut, name, self._pause(100 + j, period), count)
+        sinks = [streams.Sink(self.dut, name, self._pause(100 + j, period), count or 0)
                  for j, (name, (_layout, count)) in enumerate(outputs.items())]
         await streams.run(self.dut.clk, sources, sinks, timeout, settle)
+        self.transfer_cycles = {name: s.cycles for name, s in zip([*inputs, *outputs], [*sources, *sinks])}
         if sources and sinks and sources[0].first is not None and sinks[0].first is not None:
             # From the first input transfer to the first and to the last output transfer.
             self.latency = sinks[0].first - sources[0].first
             self.cycles = sinks[0].last - sources[0].first + 1
         result = {}
         for sink, (name, (layout, count)) in zip(sinks, outputs.items()):
-            if len(sink.words) != count:
+            if sink.until is None and len(sink.words) != count:
                 raise AssertionError(f"{name}: {len(sink.words)} words from the DUT, {count} expected")
             result[name] = payload.unpack(layout, sink.words)
         return result

@@ -53,6 +53,7 @@ class Source:
         self.words, self.pause = list(words), pause
         self.sent, self._driving, self._taken = 0, False, False
         self.first = None                   # cycle of the first transfer
+        self.cycles = []                    # cycle of every transfer
         self.valid.value = 0
 
     @property
@@ -64,6 +65,7 @@ class Source:
         if self._taken:
             self.sent += 1
             self.first = cycle if self.first is None else self.first
+            self.cycles.append(cycle)
 
     def drive(self, cycle):
         if self._driving and not self._taken:
@@ -77,26 +79,37 @@ class Source:
 
 
 class Sink:
-    """Collects ``<name>__payload`` words on handshakes, driving ``__ready`` from a pause pattern."""
+    """Collects ``<name>__payload`` words on handshakes, driving ``__ready`` from a pause pattern.
+
+    ``expect`` is the number of words to wait for, or ``(predicate, n)``: wait until ``n`` words
+    satisfy ``predicate(word)`` (e.g. end-of-frame records when the word count is not known).
+    """
 
     def __init__(self, dut, name, pause, expect):
         self.valid = getattr(dut, f"{name}__valid")
         self.ready = getattr(dut, f"{name}__ready")
         self.payload = getattr(dut, f"{name}__payload")
-        self.pause, self.expect = pause, expect
+        self.pause = pause
+        self.until, self.expect = expect if isinstance(expect, tuple) else (None, expect)
+        self.matched = 0
         self.words, self._ready = [], False
         self.first = None                   # cycle of the first transfer
+        self.cycles = []                    # cycle of every transfer
         self.ready.value = 0
 
     @property
     def done(self):
-        return len(self.words) >= self.expect
+        return (self.matched if self.until else len(self.words)) >= self.expect
 
     def sample(self, cycle):
         if self._ready and self.valid.value:
-            self.words.append(int(self.payload.value))
+            word = int(self.payload.value)
+            self.words.append(word)
+            if self.until:
+                self.matched += bool(self.until(word))
             self.first = cycle if self.first is None else self.first
             self.last = cycle
+            self.cycles.append(cycle)
 
     def drive(self, cycle):
         ready = not self.pause[cycle % len(self.pause)]

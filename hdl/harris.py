@@ -1,0 +1,234 @@
+"""Harris feature detector, 1 pixel per clock. Spec: ``docs/harris.md``; model ``hdl/model/harris.py``.
+
+Three stages, each behind a 3×3 window generator: gradient products, the response from the summed
+products, and non-maximum suppression with the feature output.
+"""
+
+from amaranth import Cat, Const, Module, Mux, Signal, signed
+from amaranth.lib import data, stream, wiring
+from amaranth.lib.fifo import SyncFIFOBuffered
+from amaranth.lib.wiring import In, Out, connect
+
+from hdl.model import harris as spec
+from hdl.pipeline import Pipeline
+from hdl.pixel import check_geometry, pixel_stream
+from hdl.window import WindowGenerator, WindowLayout
+
+
+class ProductLayout(data.StructLayout):
+    """Reduced gradient products of one pixel and whether they are defined there."""
+
+    def __init__(self):
+        super().__init__({"xx": 12, "yy": 12, "xy": signed(13), "valid": 1})
+
+
+class FeatureLayout(data.StructLayout):
+    """The paper's 32-bit feature word: ``strength[31:19] | x[18:9] | y[8:0]``."""
+
+    def __init__(self):
+        super().__init__({"y": 9, "x": 10, "strength": spec.STRENGTH_BITS})
+
+
+class FeatureRecord(data.StructLayout):
+    """A feature, or with ``eof`` set (and a zero word) the end of a frame's features."""
+
+    def __init__(self):
+        super().__init__({"word": FeatureLayout(), "eof": 1})
+
+
+def _signed(v):
+    """An unsigned value as a non-negative signed one, one bit wider."""
+    return Cat(v, Const(0, 1)).as_signed()
+
+
+class HarrisProducts(wiring.Component):
+    """Gradients (Eqs. 1, 2) of each 3×3 window, reduced, squared and multiplied."""
+
+    def __init__(self, width, height):
+        super().__init__({
+            "i": In(stream.Signature(WindowLayout(8, 3, width, height))),
+            "o": Out(pixel_stream(ProductLayout())),
+        })
+
+    def elaborate(self, platform):
+        m = Module()
+        p = Pipeline(m, self.i, self.o)
+        w = self.i.payload
+        t = [[_signed(w.taps[r][c]) for c in range(3)] for r in range(3)]
+        s1 = p.stage(gv=sum(t[r][2] - t[r][0] for r in range(3)),
+                     gh=sum(t[0][c] - t[2][c] for c in range(3)),
+                     valid=w.inside, sof=w.sof, eol=w.eol)
+        gv, gh = s1.gv >> spec.GRAD_SHIFT, s1.gh >> spec.GRAD_SHIFT
+        s2 = p.stage(xx=gv * gv, yy=gh * gh, xy=gv * gh, valid=s1.valid, sof=s1.sof, eol=s1.eol)
+        keep = s2.valid.replicate(16)
+        p.output(data=Cat((s2.xx >> spec.PROD_SHIFT)[:12] & keep[:12],
+                          (s2.yy >> spec.PROD_SHIFT)[:12] & keep[:12],
+                          (s2.xy >> spec.PROD_SHIFT)[:13] & keep[:13], s2.valid),
+                 sof=s2.sof, eol=s2.eol)
+        return m
+
+
+class HarrisResponse(wiring.Component):
+    """Harris strength of each pixel from the 3×3 sums of its neighbours' products."""
+
+    def __init__(self, width, height):
+        super().__init__({
+            "i": In(stream.Signature(WindowLayout(ProductLayout(), 3, width, height))),
+            "o": Out(pixel_stream(spec.STRENGTH_BITS)),
+        })
+
+    def elaborate(self, platform):
+        m = Module()
+        p = Pipeline(m, self.i, self.o)
+        w = self.i.payload
+        cells = [w.taps[r][c] for r in range(3) for c in range(3)]
+        defined = w.inside
+        for cell in cells:
+            defined = defined & cell.valid
+        s1 = p.stage(sxx=sum(c.xx for c in cells) >> spec.SUM_SHIFT,
+                     syy=sum(c.yy for c in cells) >> spec.SUM_SHIFT,
+                     sxy=sum(c.xy for c in cells) >> spec.SUM_SHIFT,
+                     defined=defined, sof=w.sof, eol=w.eol)
+        s2 = p.stage(a=s1.sxx * s1.syy, b=s1.sxy * s1.sxy, trace=s1.sxx + s1.syy,
+                     defined=s1.defined, sof=s1.sof, eol=s1.eol)
+        s3 = p.stage(det=_signed(s2.a) - _signed(s2.b), t2=s2.trace * s2.trace,
+                     defined=s2.defined, sof=s2.sof, eol=s2.eol)
+        r = Signal(signed(32))
+        m.d.comb += r.eq(s3.det - _signed(s3.t2 >> spec.K_SHIFT))
+        scaled = r >> spec.RESP_SHIFT
+        strength = Mux(r < 0, 0, Mux(scaled > spec.STRENGTH_MAX, spec.STRENGTH_MAX, scaled))
+        p.output(data=Mux(s3.defined, strength, 0), sof=s3.sof, eol=s3.eol)
+        return m
+
+
+class HarrisSuppress(wiring.Component):
+    """Threshold and 3×3 non-maximum suppression; emits the response image and the feature words."""
+
+    def __init__(self, width, height, nms=True, fifo_depth=4096):
+        self.width, self.height, self.nms, self.fifo_depth = width, height, nms, fifo_depth
+        super().__init__({
+            "i": In(stream.Signature(WindowLayout(spec.STRENGTH_BITS, 3, width, height))),
+            "response": Out(pixel_stream(spec.STRENGTH_BITS)),
+            "features": Out(stream.Signature(FeatureRecord())),
+            "threshold": In(spec.STRENGTH_BITS),
+            "frame_features": Out(16),
+            "overflow": Out(32),
+        })
+
+    def elaborate(self, platform):
+        m = Module()
+        W, H, B = self.width, self.height, spec.BORDER
+        m.submodules.fifo = fifo = SyncFIFOBuffered(width=FeatureRecord().size, depth=self.fifo_depth)
+        # The end-of-frame record is never dropped: the pipeline waits for room for it.
+        eof_blocked = Signal()
+        p = Pipeline(m, self.i, self.response, hold=eof_blocked)
+        w = self.i.payload
+        c = w.taps[1][1]
+        earlier = [w.taps[0][0], w.taps[0][1], w.taps[0][2], w.taps[1][0]]
+        later = [w.taps[1][2], w.taps[2][0], w.taps[2][1], w.taps[2][2]]
+        peak = Const(1)
+        if self.nms:
+            for n in earlier:
+                peak = peak & (c > n)
+            for n in later:
+                peak = peak & (c >= n)
+        thr = Mux(self.threshold == 0, 1, self.threshold)
+        in_border = (w.x >= B) & (w.x < W - B) & (w.y >= B) & (w.y < H - B)
+        s1 = p.stage(strength=c, x=w.x, y=w.y, sof=w.sof, eol=w.eol,
+                     feature=peak & in_border & (c >= thr),
+                     eof=(w.x == W - 1) & (w.y == H - 1))
+        m.d.comb += eof_blocked.eq(p.valid_at(s1) & s1.eof & ~fifo.w_rdy)
+        p.output(data=s1.strength, sof=s1.sof, eol=s1.eol)
+
+        # Keep the last FIFO entry for the end-of-frame record.
+        room = fifo.w_level < self.fifo_depth - 1
+        step = p.en & p.valid_at(s1)
+        record = Signal(FeatureRecord())
+        m.d.comb += [
+            record.word.strength.eq(s1.strength), record.word.x.eq(s1.x), record.word.y.eq(s1.y),
+            fifo.w_data.eq(Mux(s1.eof, Cat(Const(0, 32), Const(1, 1)), record.as_value())),
+            fifo.w_en.eq(step & ((s1.feature & room) | s1.eof)),
+        ]
+        count = Signal(16)
+        with m.If(step & s1.feature):
+            with m.If(room):
+                m.d.sync += count.eq(count + 1)
+            with m.Else():
+                m.d.sync += self.overflow.eq(self.overflow + 1)
+        with m.If(step & s1.eof):
+            m.d.sync += [self.frame_features.eq(count), count.eq(0)]
+        m.d.comb += [
+            self.features.valid.eq(fifo.r_rdy),
+            self.features.payload.eq(fifo.r_data),
+            fifo.r_en.eq(self.features.ready),
+        ]
+        return m
+
+
+class Harris(wiring.Component):
+    """Harris feature detector over an 8-bit grayscale pixel stream.
+
+    Parameters
+    ----------
+    width, height : int
+        Frame geometry, up to 1024 × 512 (the 10-bit x and 9-bit y of the feature word).
+    nms : bool
+        3×3 non-maximum suppression (default). Off, every pixel at or above the threshold is a
+        feature (the paper's mode).
+    fifo_depth : int
+        Feature FIFO entries (one is kept for the end-of-frame record). 4,096 holds more than the
+        paper's 2,636 features of a frame even if the consumer takes none during the frame.
+
+    Attributes
+    ----------
+    i : In(pixel_stream(8))
+    response : Out(pixel_stream(13))
+        The Harris strength image (0 where undefined), full frames in raster order.
+    features : Out(stream.Signature(FeatureRecord()))
+        Feature words in raster order, then one ``eof`` record per frame.
+    threshold : In(13)
+        Minimum strength of a feature (0 acts as 1).
+    frame_features : Out(16)
+        Features emitted in the last completed frame.
+    overflow : Out(32)
+        Features dropped because the feature FIFO was full.
+    frames, frame_errors, dropped, error
+        Input framing status (``docs/pixel_stream.md``).
+    """
+
+    def __init__(self, width=640, height=480, nms=True, fifo_depth=4096):
+        check_geometry(width, height, min_size=2 * spec.BORDER + 1)
+        self.width, self.height, self.nms, self.fifo_depth = width, height, nms, fifo_depth
+        super().__init__({
+            "i": In(pixel_stream(8)),
+            "response": Out(pixel_stream(spec.STRENGTH_BITS)),
+            "features": Out(stream.Signature(FeatureRecord())),
+            "threshold": In(spec.STRENGTH_BITS),
+            "frame_features": Out(16), "overflow": Out(32),
+            "frames": Out(32), "frame_errors": Out(32), "dropped": Out(32), "error": Out(1),
+        })
+
+    def elaborate(self, platform):
+        m = Module()
+        W, H = self.width, self.height
+        m.submodules.grad_window = gw = WindowGenerator(3, 8, W, H)
+        m.submodules.products = prod = HarrisProducts(W, H)
+        m.submodules.sum_window = sw = WindowGenerator(3, ProductLayout(), W, H)
+        m.submodules.strength = resp = HarrisResponse(W, H)
+        m.submodules.nms_window = nw = WindowGenerator(3, spec.STRENGTH_BITS, W, H)
+        m.submodules.suppress = sup = HarrisSuppress(W, H, self.nms, self.fifo_depth)
+        wiring.connect(m, wiring.flipped(self.i), gw.i)
+        connect(m, gw.o, prod.i)
+        connect(m, prod.o, sw.i)
+        connect(m, sw.o, resp.i)
+        connect(m, resp.o, nw.i)
+        connect(m, nw.o, sup.i)
+        connect(m, sup.response, wiring.flipped(self.response))
+        connect(m, sup.features, wiring.flipped(self.features))
+        m.d.comb += [
+            sup.threshold.eq(self.threshold),
+            self.frame_features.eq(sup.frame_features), self.overflow.eq(sup.overflow),
+            self.frames.eq(gw.frames), self.frame_errors.eq(gw.frame_errors),
+            self.dropped.eq(gw.dropped), self.error.eq(gw.error),
+        ]
+        return m

@@ -1,0 +1,178 @@
+"""Harris detector: model vs OpenCV, RTL vs model (response image and feature words) on both simulators."""
+
+import cv2
+import numpy as np
+import pytest
+
+from hdl.model import harris as model
+from hdl.model.pixel import split_frames
+from tb import images, runner
+from tb.faults import transfers
+
+KINDS = ["texture", "noise", "edges", "checkerboard", "flat", "black", "white"]
+
+
+# --- model ---------------------------------------------------------------------------------------
+
+def test_model_widths_hold_on_extreme_input():
+    """The worst cases for every documented width: a full-swing checkerboard of single pixels."""
+    frame = np.indices((32, 32)).sum(0) % 2 * 255
+    pxx, pyy, pxy, _ = model.products(frame.astype(np.uint8))
+    assert pxx.max() < 1 << 12 and pyy.max() < 1 << 12 and -(1 << 12) <= pxy.min() and pxy.max() < 1 << 12
+    corner = np.zeros((16, 16), np.uint8)
+    corner[8:, 8:] = 255
+    strength, defined = model.response(corner)
+    assert strength.max() <= model.STRENGTH_MAX and defined[2:-2, 2:-2].all() and not defined[:2].any()
+
+
+def test_model_plateau_tie_rule():
+    strength = np.zeros((9, 9), np.int64)
+    strength[4, 4:6] = 7                       # two equal neighbours: the first in raster order wins
+    strength[5, 4] = 7
+    assert np.argwhere(model.suppress(strength, 1)).tolist() == [[4, 4]]
+    assert len(np.argwhere(model.suppress(strength, 1, nms=False))) == 3
+
+
+def test_model_is_a_harris_detector_like_opencv():
+    """The 50 strongest model features are local maxima of cv2.cornerHarris (Sobel 3, block 3, k 1/16).
+
+    Tolerance: a model feature agrees when a positive 3×3 local maximum of OpenCV's response lies
+    within 1 px (Chebyshev). Measured: 0.96–1.00 per image (docs/harris.md).
+    """
+    agree = []
+    for seed in range(6):
+        img = images.make("texture", 240, 320, seed)
+        feats = model.features(img)
+        top = feats[np.argsort(-feats["strength"].astype(int), kind="stable")[:50]]
+        ref = cv2.cornerHarris(img.astype(np.float32), blockSize=3, ksize=3, k=1 / 16)
+        peaks = (ref == cv2.dilate(ref, np.ones((3, 3)))) & (ref > 0)
+        near = cv2.dilate(peaks.astype(np.uint8), np.ones((3, 3))).astype(bool)
+        agree.append(near[top["y"], top["x"]].mean())
+    assert min(agree) >= 0.95, agree
+
+
+def test_model_features_are_repeatable_under_shift():
+    img = images.make("texture", 200, 260, 4)
+    a = model.features(img[:-5, :-7], threshold=20)
+    b = model.features(img[5:, 7:], threshold=20)
+    pa = {(int(x) - 7, int(y) - 5) for x, y in zip(a["x"], a["y"])}
+    pb = {(int(x), int(y)) for x, y in zip(b["x"], b["y"])}
+    assert len(pa & pb) >= 0.9 * min(len(pa), len(pb)) > 20
+
+
+def test_model_runs_a_vga_frame_quickly():
+    import time
+
+    img = images.make("texture", 480, 640, 0)
+    t0 = time.perf_counter()
+    model.features(img)
+    assert len(model.features(img)) > 1000
+    assert time.perf_counter() - t0 < 2.0
+
+
+# --- RTL -----------------------------------------------------------------------------------------
+
+async def _run(dut):
+    from hdl.harris import FeatureRecord
+    from hdl.pixel import PixelLayout
+    from tb.coretb import CoreTB, config, report
+    from tb.payload import pack
+    from tb.scoreboard import compare_frames, compare_values
+
+    cfg = config()
+    w, h = cfg["size"]
+    data, sof, eol = transfers(cfg)
+    framing = split_frames(data, sof, eol, w, h)
+    nf = len(framing.frames)
+    expected = [model.features(f, cfg["threshold"], cfg["nms"], r) for f, r in zip(framing.frames, framing.received)]
+    strengths = np.stack([model.response(f, r)[0] for f, r in zip(framing.frames, framing.received)])
+    n_feat = sum(len(e) for e in expected)
+    tb = CoreTB(dut, cfg["pattern"], cfg["seed"], sinks=("response", "features"))
+    dut.threshold.value = cfg["threshold"]
+    await tb.reset()
+    words = pack(PixelLayout(8), data=data, sof=sof, eol=eol)
+    overflow = cfg.get("overflow", False)
+    got = await tb.stream(
+        {"i": words},
+        {"response": (PixelLayout(13), nf * w * h),
+         "features": (FeatureRecord(), (lambda word: word >> 32, nf) if overflow else n_feat + nf)},
+        timeout=12 * (len(words) + nf * 3 * (w + 4)) + 5000)
+    resp = got["response"]["data"].reshape(nf, h, w)
+    if cfg.get("corrupt"):
+        resp[0, h // 2, w // 2] += 1
+    compare_frames("harris response", strengths, resp)
+    feats = got["features"]
+    eof = feats["eof"].astype(bool)
+    compare_values("end-of-frame records", nf, int(eof.sum()))
+    frames_got = np.split(np.arange(len(eof)), np.nonzero(eof)[0] + 1)[:nf]
+    dropped = 0
+    for j, (idx, exp) in enumerate(zip(frames_got, expected)):
+        idx = idx[:-1]                                  # the eof record itself
+        got_f = [(int(x), int(y), int(s)) for x, y, s in
+                 zip(feats["word.x"][idx], feats["word.y"][idx], feats["word.strength"][idx])]
+        exp_f = [(int(x), int(y), int(s)) for x, y, s in zip(exp["x"], exp["y"], exp["strength"])]
+        if overflow:                                    # what arrives is the model's, in order, minus drops
+            it = iter(exp_f)
+            assert all(f in it for f in got_f), f"frame {j}: features out of order or not in the model"
+            dropped += len(exp_f) - len(got_f)
+        elif got_f != exp_f:
+            first = next(k for k in range(len(exp_f) + 1) if k >= len(got_f) or got_f[k] != exp_f[k])
+            raise AssertionError(f"harris features, frame {j}: {len(got_f)} from the DUT, {len(exp_f)} "
+                                 f"expected; first difference at index {first}: "
+                                 f"{got_f[first:first + 1]} vs {exp_f[first:first + 1]}")
+    compare_values("overflow", dropped, int(dut.overflow.value))
+    assert dropped > 0 or not overflow, "the overflow test dropped no feature: it tests nothing"
+    if not overflow:
+        compare_values("frame_features", len(expected[-1]), int(dut.frame_features.value))
+    compare_values("frames", nf, int(dut.frames.value))
+    compare_values("frame_errors", framing.errors, int(dut.frame_errors.value))
+    compare_values("dropped", framing.dropped, int(dut.dropped.value))
+    report(tb, pixels=nf * w * h, features=n_feat)
+
+
+try:
+    import cocotb
+
+    run_harris = cocotb.test()(_run)
+except ImportError:  # pragma: no cover
+    pass
+
+
+def _sim(sim, size, nms=True, fifo_depth=4096, threshold=1, **cfg):
+    params = {"width": size[0], "height": size[1], "nms": nms, "fifo_depth": fifo_depth}
+    runner.run(sim, "harris", "hdl.harris:Harris", params, "tb.test_harris",
+               env={"size": size, "nms": nms, "threshold": threshold, **cfg})
+
+
+@pytest.mark.parametrize("pattern", ["none", "random", "bursty"])
+def test_rtl_all_kinds(sim, pattern):
+    _sim(sim, [40, 24], kinds=KINDS, pattern=pattern, seed=21)
+
+
+def test_rtl_threshold_and_paper_mode(sim):
+    _sim(sim, [40, 24], nms=False, threshold=40, kinds=["texture", "noise"], pattern="random", seed=22)
+
+
+def test_rtl_resynchronises_after_frame_errors(sim):
+    kinds = ["texture", "noise", "texture", "checkerboard", "noise", "texture"]
+    _sim(sim, [40, 24], kinds=kinds, faults=[None, "short", "bad_eol", "junk", "long", None],
+         pattern="random", seed=23)
+
+
+def test_rtl_feature_overflow_is_counted(sim):
+    _sim(sim, [40, 24], fifo_depth=16, kinds=["noise", "noise", "texture"], pattern="heavy",
+         overflow=True, seed=24)
+
+
+@pytest.mark.parametrize("size", [[7, 7], [1024, 9]])
+def test_rtl_smallest_and_largest_width(sim, size):
+    _sim(sim, size, kinds=["noise", "texture"], pattern="light", seed=25)
+
+
+def test_rtl_full_vga_frame(sim):
+    _sim(sim, [640, 480], kinds=["texture"], pattern="light", seed=26)
+
+
+def test_scoreboard_catches_corrupted_response(sim):
+    with pytest.raises(AssertionError, match="failed"):
+        _sim(sim, [40, 24], kinds=["texture"], pattern="none", seed=27, corrupt=True)
