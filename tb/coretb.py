@@ -58,8 +58,9 @@ class CoreTB:
         """Drive ``inputs`` and collect ``outputs``; returns ``{name: unpacked fields}``.
 
         ``inputs`` maps port name → list of packed words; ``outputs`` maps port name →
-        ``(layout, expect)`` with ``expect`` as for :class:`tb.streams.Sink`. Every stream gets a
-        pause pattern of its own.
+        ``(layout, expect)`` with ``expect`` as for :class:`tb.streams.Sink`, or None: whatever
+        arrives until ``settle`` cycles after the inputs are drained (e.g. records of a core that
+        may drop some on overflow). Every stream gets a pause pattern of its own.
         """
         period = 4093
         sources = [streams.Source(self.dut, name, words, self._pause(j, period))
@@ -74,7 +75,7 @@ class CoreTB:
             self.cycles = sinks[0].last - sources[0].first + 1
         result = {}
         for sink, (name, (layout, count)) in zip(sinks, outputs.items()):
-            if sink.until is None and len(sink.words) != count:
+            if sink.until is None and count is not None and len(sink.words) != count:
                 raise AssertionError(f"{name}: {len(sink.words)} words from the DUT, {count} expected")
             result[name] = payload.unpack(layout, sink.words)
         return result
