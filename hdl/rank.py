@@ -4,7 +4,7 @@ from amaranth import Cat, Module
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out, connect
 
-from hdl.model.rank import N, RANK_BITS
+from hdl.model.rank import RANK_BITS, N
 from hdl.pipeline import Pipeline
 from hdl.pixel import check_geometry, pixel_stream
 from hdl.window import WindowGenerator

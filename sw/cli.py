@@ -35,11 +35,15 @@ def main(argv=None):
     except CommandError as exc:
         print(f"heliovision {args.command}: error: {exc}", file=sys.stderr)
         return 2
-    if args.json:
-        json.dump(result, sys.stdout, sort_keys=True)
-        sys.stdout.write("\n")
-    else:
-        print(args.module.text(result))
+    try:
+        if args.json:
+            json.dump(result, sys.stdout, sort_keys=True)
+            sys.stdout.write("\n")
+        else:
+            print(args.module.text(result))
+        sys.stdout.flush()
+    except BrokenPipeError:             # e.g. `| head`: the reader has all it wanted
+        sys.stdout = None
     return 0
 
 

@@ -40,7 +40,8 @@ def texture(h, w, seed):
         cx, cy = rng.uniform(0, w), rng.uniform(0, h)
         a, b = rng.uniform(0.01, 0.08, 2) * scale + 1
         t = rng.uniform(0, np.pi)
-        corners = np.array([[-a, -b], [a, -b], [a, b], [-a, b]]) @ [[np.cos(t), np.sin(t)], [-np.sin(t), np.cos(t)]]
+        rot = [[np.cos(t), np.sin(t)], [-np.sin(t), np.cos(t)]]
+        corners = np.array([[-a, -b], [a, -b], [a, b], [-a, b]]) @ rot
         poly = np.round(corners + [cx, cy]).astype(np.int32)
         cv2.fillPoly(img, [poly], float(rng.uniform(0, 255)) + rng.normal(0, 8))
     for _ in range(4):                                    # flat bright and dark discs

@@ -15,6 +15,7 @@ import json
 import os
 import pathlib
 import random
+import sys
 import time
 
 from hdl.verilog import to_verilog
@@ -52,6 +53,10 @@ def verilog(core, factory, params):
     return path
 
 
+def _tail(path):
+    return "\n".join(path.read_text(errors="replace").splitlines()[-LOG_TAIL:]) if path.exists() else ""
+
+
 def _factory(spec):
     module, _, attr = spec.partition(":")
     return getattr(importlib.import_module(module), attr)
@@ -79,13 +84,19 @@ def run(sim_name, core, factory, params, test_module, env=None, seed=None):
         digest = hashlib.sha1(src.read_bytes() + str(sim).encode()).hexdigest()
         with _locked(build_dir / "build"):
             if not stamp.exists() or stamp.read_text() != digest:
-                args = ["-Wno-fatal", "--trace-fst"] if sim.name == "verilator" else []
-                if sim.name == "verilator" and not waves:
-                    args.remove("--trace-fst")
-                runner.build(sources=[src], hdl_toplevel=core, build_dir=build_dir,
-                             timescale=TIMESCALE, waves=waves, build_args=args)
+                # Lint findings are `make lint`'s business, not the simulation build's.
+                args = ["-Wno-fatal", "-Wno-lint"] if sim.name == "verilator" else []
+                if sim.name == "verilator" and waves:
+                    args.append("--trace-fst")
+                try:
+                    runner.build(sources=[src], hdl_toplevel=core, build_dir=build_dir,
+                                 timescale=TIMESCALE, waves=waves, build_args=args,
+                                 log_file=build_dir / "build.log")
+                except (SystemExit, RuntimeError) as exc:
+                    raise AssertionError(f"building {src.name} for {sim} failed:\n"
+                                         + _tail(build_dir / "build.log")) from exc
                 stamp.write_text(digest)
-        print(f"[heliovision] {core} ({src.name}) on {sim}, seed {seed}")
+        print(f"[heliovision] {core} ({src.name}) on {sim}, seed {seed}", file=sys.stderr)
         extra = {"HV_TEST": json.dumps(env or {}), "PYTHONPATH": str(ROOT)}
         results = build_dir / f"results-{os.getpid()}.xml"
         log = build_dir / f"sim-{os.getpid()}.log"
@@ -96,10 +107,9 @@ def run(sim_name, core, factory, params, test_module, env=None, seed=None):
                         test_dir=build_dir, seed=seed, waves=waves, extra_env=extra,
                         timescale=TIMESCALE, results_xml=str(results), log_file=log)
         except SystemExit as exc:
-            tail = "\n".join(log.read_text(errors="replace").splitlines()[-LOG_TAIL:])
             raise AssertionError(
                 f"cocotb {test_module} failed on {sim} (seed {seed}; replay with HV_SEED={seed}); "
-                f"log {log}, last lines:\n{tail}"
+                f"log {log}, last lines:\n{_tail(log)}"
             ) from exc
         seconds = time.perf_counter() - t0
     finally:
@@ -110,5 +120,5 @@ def run(sim_name, core, factory, params, test_module, env=None, seed=None):
                 os.environ[k] = v
     if waves:
         wave = build_dir / ("dump.fst" if sim.name == "verilator" else f"{core}.fst")
-        print(f"[heliovision] waveform: {wave}")
+        print(f"[heliovision] waveform: {wave}", file=sys.stderr)
     return seconds

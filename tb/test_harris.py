@@ -1,5 +1,7 @@
 """Harris detector: model vs OpenCV, RTL vs model (response image and feature words) on both simulators."""
 
+import json
+
 import cv2
 import numpy as np
 import pytest
@@ -81,11 +83,12 @@ async def _run(dut):
 
     cfg = config()
     w, h = cfg["size"]
-    data, sof, eol = transfers(cfg)
+    data, sof, eol = transfers(cfg, np.load(cfg["frame_file"]) if "frame_file" in cfg else None)
     framing = split_frames(data, sof, eol, w, h)
     nf = len(framing.frames)
-    expected = [model.features(f, cfg["threshold"], cfg["nms"], r) for f, r in zip(framing.frames, framing.received)]
-    strengths = np.stack([model.response(f, r)[0] for f, r in zip(framing.frames, framing.received)])
+    pairs = list(zip(framing.frames, framing.received))
+    expected = [model.features(f, cfg["threshold"], cfg["nms"], r) for f, r in pairs]
+    strengths = np.stack([model.response(f, r)[0] for f, r in pairs])
     n_feat = sum(len(e) for e in expected)
     tb = CoreTB(dut, cfg["pattern"], cfg["seed"], sinks=("response", "features"))
     dut.threshold.value = cfg["threshold"]
@@ -128,6 +131,11 @@ async def _run(dut):
     compare_values("frame_errors", framing.errors, int(dut.frame_errors.value))
     compare_values("dropped", framing.dropped, int(dut.dropped.value))
     report(tb, pixels=nf * w * h, features=n_feat)
+    if cfg.get("dump"):                                  # for `heliovision features --backend`
+        with open(cfg["dump"], "w") as fh:
+            words = zip(feats["word.x"], feats["word.y"], feats["word.strength"], eof)
+            json.dump({"overflow": int(dut.overflow.value), "features": [
+                {"x": int(x), "y": int(y), "strength": int(s)} for x, y, s, e in words if not e]}, fh)
 
 
 try:
@@ -176,3 +184,44 @@ def test_rtl_full_vga_frame(sim):
 def test_scoreboard_catches_corrupted_response(sim):
     with pytest.raises(AssertionError, match="failed"):
         _sim(sim, [40, 24], kinds=["texture"], pattern="none", seed=27, corrupt=True)
+
+
+# --- command line --------------------------------------------------------------------------------
+
+def _features_cli(tmp_path, capsys, *args):
+    from sw.cli import main
+
+    code = main(["features", *map(str, args), "--json"])
+    out, err = capsys.readouterr()
+    return code, (json.loads(out) if code == 0 else None), err
+
+
+def test_cli_features_model(tmp_path, capsys):
+    img = images.make("texture", 48, 64, 9)
+    cv2.imwrite(str(tmp_path / "scene.png"), img)
+    code, out, _ = _features_cli(tmp_path, capsys, tmp_path / "scene.png", "--threshold", 5)
+    exp = model.features(img, 5)
+    assert code == 0 and out["backend"] == "model" and (out["width"], out["height"]) == (64, 48)
+    assert [(f["x"], f["y"], f["strength"]) for f in out["features"]] == [tuple(map(int, f)) for f in exp]
+    assert out["overflow"] == 0 and out["count"] == len(exp) > 0
+
+
+def test_cli_features_rtl_equals_model(sim, tmp_path, capsys):
+    img = images.make("texture", 24, 40, 10)
+    cv2.imwrite(str(tmp_path / "scene.png"), cv2.cvtColor(np.stack([img] * 3, -1), cv2.COLOR_RGB2BGR))
+    _, ref, _ = _features_cli(tmp_path, capsys, tmp_path / "scene.png")
+    code, out, err = _features_cli(tmp_path, capsys, tmp_path / "scene.png", "--backend", sim)
+    assert code == 0, err
+    assert out["backend"] == sim and out["features"] == ref["features"] and out["count"] > 0
+
+
+@pytest.mark.parametrize("args,message", [
+    (["missing.png"], "cannot read image"),
+    (["tiny.png"], "the detector takes"),
+    (["scene.png", "--threshold", "9000"], "--threshold"),
+])
+def test_cli_features_errors(tmp_path, capsys, args, message):
+    cv2.imwrite(str(tmp_path / "tiny.png"), np.zeros((4, 4), np.uint8))
+    cv2.imwrite(str(tmp_path / "scene.png"), images.make("texture", 24, 40, 1))
+    code, _, err = _features_cli(tmp_path, capsys, *[tmp_path / a if a.endswith(".png") else a for a in args])
+    assert code == 2 and message in err and "Traceback" not in err

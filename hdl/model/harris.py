@@ -76,7 +76,3 @@ def features(frame, threshold=1, nms=True, received=None):
     out["x"], out["y"], out["strength"] = xs, ys, strength[ys, xs]
     return out
 
-
-def feature_word(x, y, strength):
-    """The paper's 32-bit feature word: strength[31:19] | x[18:9] | y[8:0]."""
-    return (np.asarray(strength, np.uint32) << 19) | (np.asarray(x, np.uint32) << 9) | np.asarray(y, np.uint32)

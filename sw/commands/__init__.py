@@ -9,4 +9,5 @@ COMMANDS = [
     "verilog",
     "similarity",
     "calibrate",
+    "features",
 ]

@@ -9,6 +9,7 @@ updates one group and runs stay comparable.
 GROUPS = [
     "rgb2gray",
     "window",
+    "harris",
     "sim",
     "ransac",
     "components",
