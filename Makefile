@@ -20,11 +20,12 @@ $(VENV)/.installed: pyproject.toml
 
 venv: $(VENV)/.installed
 
-## make test: the whole suite (golden models, software, cocotb on SIM=all|icarus|verilator)
+## make test: the whole suite (golden models, software, cocotb on SIM=all|icarus|verilator),
+## except the full-frame runs under Icarus, which take minutes each
 test: venv
-	$(VPY) -m pytest -n $(JOBS) tb
+	$(VPY) -m pytest -n $(JOBS) -m "not long" tb
 
-## make sim: cocotb simulations only; WAVES=1 writes FST waveforms
+## make sim: every cocotb simulation, full frames on both simulators; WAVES=1 writes FST waveforms
 sim: venv
 	$(VPY) -m pytest -n $(JOBS) -m sim tb
 

@@ -14,6 +14,10 @@ def pytest_collection_modifyitems(items):
     for item in items:
         if "sim" in getattr(item, "fixturenames", ()):
             item.add_marker(pytest.mark.sim)
+            # A full 640x480 frame costs 1-4 minutes under Icarus but 15-60 s under Verilator:
+            # `make test` runs it on Verilator, `make sim` on both.
+            if "vga" in item.name and item.callspec.params.get("sim") == "icarus":
+                item.add_marker(pytest.mark.long)
 
 
 def pytest_report_header(config):
