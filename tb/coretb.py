@@ -54,20 +54,23 @@ class CoreTB:
     def _pause(self, salt, cycles):
         return streams.pauses(self.pattern, cycles, self.seed * 7919 + salt)
 
-    async def stream(self, inputs, outputs, timeout, settle=32):
+    async def stream(self, inputs, outputs, timeout, settle=32, limit=None):
         """Drive ``inputs`` and collect ``outputs``; returns ``{name: unpacked fields}``.
 
         ``inputs`` maps port name → list of packed words; ``outputs`` maps port name →
         ``(layout, expect)`` with ``expect`` as for :class:`tb.streams.Sink`, or None: whatever
         arrives until ``settle`` cycles after the inputs are drained (e.g. records of a core that
-        may drop some on overflow). Every stream gets a pause pattern of its own.
+        may drop some on overflow). Every stream gets a pause pattern of its own. With ``limit``
+        the run stops after that many cycles and the output counts are not checked.
         """
         period = 4093
         sources = [streams.Source(self.dut, name, words, self._pause(j, period))
                    for j, (name, words) in enumerate(inputs.items())]
         sinks = [streams.Sink(self.dut, name, self._pause(100 + j, period), count or 0)
                  for j, (name, (_layout, count)) in enumerate(outputs.items())]
-        await streams.run(self.dut.clk, sources, sinks, timeout, settle)
+        await streams.run(self.dut.clk, sources, sinks, timeout, settle, limit)
+        for source in sources:                  # leave the inputs idle, also after a cut-off run
+            source.valid.value = 0
         self.transfer_cycles = {name: s.cycles for name, s in zip([*inputs, *outputs], [*sources, *sinks])}
         if sources and sinks and sources[0].first is not None and sinks[0].first is not None:
             # From the first input transfer to the first and to the last output transfer.
@@ -75,7 +78,7 @@ class CoreTB:
             self.cycles = sinks[0].last - sources[0].first + 1
         result = {}
         for sink, (name, (layout, count)) in zip(sinks, outputs.items()):
-            if sink.until is None and count is not None and len(sink.words) != count:
+            if sink.until is None and count is not None and limit is None and len(sink.words) != count:
                 raise AssertionError(f"{name}: {len(sink.words)} words from the DUT, {count} expected")
             result[name] = payload.unpack(layout, sink.words)
         return result

@@ -12,9 +12,10 @@ CHUNK = 32
 
 
 def leaves(layout, offset=0):
-    """``{path: (offset, width, signed, index)}`` of every scalar in ``layout``.
+    """``{path: [(offset, width, signed, index), ...]}`` of every scalar in ``layout``.
 
-    ``index`` is the tuple of array indices below the top-level field named by ``path``.
+    ``index`` is the tuple of array indices below the top-level field named by ``path``; a plain
+    shape (not a layout) is the single field ``"value"``.
     """
     out = {}
 
@@ -30,7 +31,7 @@ def leaves(layout, offset=0):
             s = Shape.cast(shape)
             if s.width > CHUNK:
                 raise ValueError(f"field {path!r} is {s.width} bits; split it into fields of <= {CHUNK}")
-            out.setdefault(path, []).append((off, s.width, s.signed, index))
+            out.setdefault(path or "value", []).append((off, s.width, s.signed, index))
 
     walk(layout, offset, "", ())
     return out

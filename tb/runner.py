@@ -9,6 +9,7 @@ its last lines are part of the failure message.
 
 import contextlib
 import fcntl
+import functools
 import hashlib
 import importlib
 import json
@@ -35,10 +36,19 @@ def _locked(path):
         yield
 
 
+@functools.cache
+def _hdl_digest():
+    """Hash of the gateware sources, so that an edited core is never simulated from a stale file."""
+    h = hashlib.sha1()
+    for path in sorted((ROOT / "hdl").rglob("*.py")):
+        h.update(path.read_bytes())
+    return h.hexdigest()
+
+
 def config_name(core, params):
-    """Stable ``<core>-<hash>`` name of a parameter set (the hash covers the sorted parameters)."""
-    digest = hashlib.sha1(json.dumps(params, sort_keys=True).encode()).hexdigest()[:10]
-    return f"{core}-{digest}"
+    """Stable ``<core>-<hash>`` name of a parameter set and of the gateware sources it is built from."""
+    key = json.dumps(params, sort_keys=True) + _hdl_digest()
+    return f"{core}-{hashlib.sha1(key.encode()).hexdigest()[:10]}"
 
 
 def verilog(core, factory, params):
@@ -62,11 +72,12 @@ def _factory(spec):
     return getattr(importlib.import_module(module), attr)
 
 
-def run(sim_name, core, factory, params, test_module, env=None, seed=None):
+def run(sim_name, core, factory, params, test_module, env=None, seed=None, extra_sources=()):
     """Simulate ``test_module``'s cocotb tests on ``factory(**params)`` under ``sim_name``.
 
     ``factory`` is ``"module:attr"``; ``env`` is passed to the cocotb process (tests read their
-    configuration from ``HV_TEST``, a JSON object). Raises ``AssertionError`` when a test fails.
+    configuration from ``HV_TEST``, a JSON object); ``extra_sources`` are hand-written Verilog files
+    the top level instantiates (``hdl/sim/``). Raises ``AssertionError`` when a test fails.
     Returns the wall time of the simulation alone (without conversion and build), in seconds.
     """
     from cocotb_tools.runner import get_runner
@@ -81,7 +92,8 @@ def run(sim_name, core, factory, params, test_module, env=None, seed=None):
     try:
         runner = get_runner(sim.name)
         stamp = build_dir / "built-from.sha1"
-        digest = hashlib.sha1(src.read_bytes() + str(sim).encode()).hexdigest()
+        sources = [src, *map(pathlib.Path, extra_sources)]
+        digest = hashlib.sha1(b"".join(p.read_bytes() for p in sources) + str(sim).encode()).hexdigest()
         with _locked(build_dir / "build"):
             if not stamp.exists() or stamp.read_text() != digest:
                 # Lint findings are `make lint`'s business, not the simulation build's.
@@ -89,7 +101,7 @@ def run(sim_name, core, factory, params, test_module, env=None, seed=None):
                 if sim.name == "verilator" and waves:
                     args.append("--trace-fst")
                 try:
-                    runner.build(sources=[src], hdl_toplevel=core, build_dir=build_dir,
+                    runner.build(sources=sources, hdl_toplevel=core, build_dir=build_dir,
                                  timescale=TIMESCALE, waves=waves, build_args=args,
                                  log_file=build_dir / "build.log")
                 except (SystemExit, RuntimeError) as exc:

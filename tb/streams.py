@@ -118,12 +118,13 @@ class Sink:
             self._ready = ready
 
 
-async def run(clk, sources, sinks, timeout, settle=0):
+async def run(clk, sources, sinks, timeout, settle=0, limit=None):
     """Service the streams until every source is drained and every sink has its words.
 
     Returns the number of cycles taken. Raises ``TimeoutError`` after ``timeout`` cycles, naming the
     progress of every stream, so that a hang is a clear failure, not a stuck simulation.
     Runs ``settle`` further cycles at the end so that sinks can show extra, unexpected words.
+    With ``limit``, returns after that many cycles whatever the progress (e.g. to reset mid-traffic).
     """
     edge = RisingEdge(clk)
     streams = [*sources, *sinks]
@@ -134,7 +135,7 @@ async def run(clk, sources, sinks, timeout, settle=0):
             s.sample(cycle)
         if tail is None and all(s.done for s in streams):
             tail = cycle + settle
-        if tail is not None and cycle >= tail:
+        if (tail is not None and cycle >= tail) or cycle == limit:
             break
         if cycle >= timeout:
             progress = [f"source sent {s.sent}/{len(s.words)}" for s in sources]

@@ -1,0 +1,39 @@
+"""The SRAM controller wired to the SRAM model, as one top level for simulation (``docs/sram.md``)."""
+
+from amaranth import ClockSignal, Instance, Module
+from amaranth.lib import wiring
+from amaranth.lib.wiring import In, Out, connect
+
+from hdl.sram import ADDR_BITS, MAX_LATENCY, SRAMController, client_port
+
+
+class SRAMSystem(wiring.Component):
+    """:class:`hdl.sram.SRAMController` with ``zbt_sram`` (``hdl/sim/zbt_sram.v``) on its bus.
+
+    The model's latency follows the controller's ``latency`` input, as on a board where the
+    controller is configured for the fitted part. Ports and counters are the controller's.
+    """
+
+    def __init__(self, addr_bits=ADDR_BITS):
+        self.addr_bits = addr_bits
+        members = {"a": In(client_port(addr_bits)), "b": In(client_port(addr_bits)),
+                   "latency": In(3), "config_error": Out(1)}
+        for port in "ab":
+            members.update({f"{port}_reads": Out(32), f"{port}_writes": Out(32), f"{port}_stalls": Out(32)})
+        super().__init__(members)
+
+    def elaborate(self, platform):
+        m = Module()
+        m.submodules.ctrl = ctrl = SRAMController(self.addr_bits)
+        connect(m, wiring.flipped(self.a), ctrl.a)
+        connect(m, wiring.flipped(self.b), ctrl.b)
+        m.d.comb += [ctrl.latency.eq(self.latency), self.config_error.eq(ctrl.config_error)]
+        for name in ("a_reads", "a_writes", "a_stalls", "b_reads", "b_writes", "b_stalls"):
+            m.d.comb += getattr(self, name).eq(getattr(ctrl, name))
+        m.submodules.sram = Instance(
+            "zbt_sram", p_ADDR_BITS=self.addr_bits, p_MAX_LATENCY=MAX_LATENCY,
+            i_clk=ClockSignal(),
+            i_latency=self.latency, i_req=ctrl.bus.req, i_we=ctrl.bus.we, i_addr=ctrl.bus.addr,
+            i_be=ctrl.bus.be, i_wdata=ctrl.bus.wdata, o_rdata=ctrl.bus.rdata,
+        )
+        return m

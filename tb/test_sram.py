@@ -1,0 +1,112 @@
+"""SRAM controller with the SRAM model: scoreboarded random traffic on both ports, reset recovery."""
+
+import numpy as np
+import pytest
+
+from hdl.model.sram import port_reads
+from hdl.sim import ZBT_SRAM
+from tb import runner
+
+ADDR_BITS = 16                  # the harness's model size in tests (the controller is the same)
+
+
+def traffic(seed, count, base, span, write_fraction=0.5):
+    """Random requests of one port inside ``[base, base + span)`` (ports use disjoint ranges)."""
+    rng = np.random.default_rng(seed)
+    return {
+        "addr": base + rng.integers(0, span, count), "data": rng.integers(0, 1 << 32, count),
+        "be": rng.integers(0, 16, count), "we": rng.random(count) < write_fraction,
+    }
+
+
+async def _run(dut):
+    from hdl.sram import SRAMRequest
+    from tb.coretb import CoreTB, config, report
+    from tb.payload import pack
+    from tb.scoreboard import compare_values
+
+    cfg = config()
+    rng = np.random.default_rng(cfg["seed"])
+    latency = int(rng.integers(1, 5)) if cfg["latency"] == "random" else cfg["latency"]
+    dut._log.info(f"SRAM latency {latency}")
+    tb = CoreTB(dut, cfg["pattern"], cfg["seed"], sources=("a__req", "b__req"), sinks=("a__resp", "b__resp"))
+    dut.latency.value = latency
+    layout = SRAMRequest(ADDR_BITS)
+    span = cfg["span"]
+    memory = [{}, {}]                              # what each port wrote, in its own range
+    phases = [("reset", cfg["count"] // 2)] if cfg.get("reset_mid_traffic") else []
+    phases.append(("check", cfg["count"]))
+    for j, (phase, count) in enumerate(phases):
+        await tb.reset()
+        # Each phase and port has its own address range: the SRAM keeps its contents over a reset.
+        reqs = [traffic(cfg["seed"] * 10 + 2 * j + p, count, (2 * j + p) * span, span, cfg["writes"])
+                for p in (0, 1)]
+        words = {f"{p}__req": pack(layout, **r) for p, r in zip("ab", reqs)}
+        if phase == "reset":                       # interrupt this traffic half-way, then reset
+            await tb.stream(words, {"a__resp": (32, None), "b__resp": (32, None)}, timeout=10**6,
+                            limit=count // 2)
+            continue
+        expected = [port_reads(r, mem) for r, mem in zip(reqs, memory)]
+        got = await tb.stream(words, {"a__resp": (32, len(expected[0])), "b__resp": (32, len(expected[1]))},
+                              timeout=40 * count + 1000)
+        for p, exp in zip("ab", expected):
+            resp = got[f"{p}__resp"]["value"]
+            if cfg.get("corrupt") and p == "a":
+                resp = resp.copy()
+                resp[len(resp) // 2] ^= 1
+            bad = np.flatnonzero(resp != exp)
+            if len(bad):
+                k = int(bad[0])
+                raise AssertionError(f"port {p}: {len(bad)} wrong read(s); first is read {k}: "
+                                     f"expected {exp[k]:#010x}, got {int(resp[k]):#010x}")
+            reads, writes = int((~reqs["ab".index(p)]["we"]).sum()), int(reqs["ab".index(p)]["we"].sum())
+            compare_values(f"{p}_reads", reads, int(getattr(dut, f"{p}_reads").value))
+            compare_values(f"{p}_writes", writes, int(getattr(dut, f"{p}_writes").value))
+    cyc = tb.transfer_cycles
+    lat = {}
+    for p in "ab":
+        read_at = np.array(cyc[f"{p}__req"])[~reqs["ab".index(p)]["we"]]
+        lat[p] = np.array(cyc[f"{p}__resp"]) - read_at
+    total = sum(int(getattr(dut, f"{p}_{k}").value) for p in "ab" for k in ("reads", "writes"))
+    span_cycles = max(max(cyc["a__req"]), max(cyc["b__req"])) - min(cyc["a__req"][0], cyc["b__req"][0]) + 1
+    report(tb, latency_setting=latency, accesses_per_cycle=total / span_cycles,
+           **{f"{p}_read_latency_{s}": float(getattr(np, s)(lat[p])) for p in "ab" for s in ("mean", "max")})
+
+
+try:
+    import cocotb
+
+    run_sram = cocotb.test()(_run)
+except ImportError:  # pragma: no cover
+    pass
+
+
+def _sim(sim, **cfg):
+    runner.run(sim, "sram_system", "hdl.sim.harness:SRAMSystem", {"addr_bits": ADDR_BITS}, "tb.test_sram",
+               env={"span": 64, "writes": 0.5, "count": 600, **cfg}, extra_sources=[ZBT_SRAM])
+
+
+def test_model_applies_byte_enables_in_order():
+    mem = {}
+    reqs = {"addr": [3, 3, 3, 4], "data": [0x11223344, 0xAABBCCDD, 0, 0], "be": [0xF, 0b0101, 0, 0],
+            "we": [True, True, False, False]}
+    assert port_reads(reqs, mem).tolist() == [0x11BB33DD, 0]
+
+
+@pytest.mark.parametrize("pattern", ["none", "random", "bursty", "heavy"])
+def test_rtl_random_traffic(sim, pattern):
+    _sim(sim, pattern=pattern, latency="random", seed=41 + len(pattern))
+
+
+@pytest.mark.parametrize("latency", [1, 4])
+def test_rtl_latency_extremes(sim, latency):
+    _sim(sim, pattern="random", latency=latency, seed=50 + latency)
+
+
+def test_rtl_recovers_from_reset_mid_traffic(sim):
+    _sim(sim, pattern="random", latency=3, seed=55, reset_mid_traffic=True)
+
+
+def test_scoreboard_catches_corrupted_read(sim):
+    with pytest.raises(AssertionError, match="failed"):
+        _sim(sim, pattern="none", latency=3, seed=56, corrupt=True)
