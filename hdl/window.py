@@ -5,6 +5,7 @@ from amaranth.lib import data, stream, wiring
 from amaranth.lib.memory import Memory
 from amaranth.lib.wiring import In, Out
 
+from hdl.framing import FramingCheck
 from hdl.model.window import window_latency
 from hdl.pixel import check_geometry, pixel_stream
 
@@ -88,7 +89,6 @@ class WindowGenerator(wiring.Component):
         ix = Signal(range(W))             # column of the next input pixel
         ox, oy = Signal(range(W)), Signal(range(H))
         poison = Signal()                 # frame ended early: no further pixel will arrive
-        dropping = Signal()               # discarding pixels until sof
         have_prev = Signal()              # last step consumed a pixel (p_last, rd.data are real)
         p_last = Signal(self.shape)
         x_last = Signal(range(W))
@@ -97,30 +97,21 @@ class WindowGenerator(wiring.Component):
         px = i.payload
         out_free = ~o.valid | o.ready
         consume = (k < npix) & ~poison
-        sof_bad = consume & i.valid & (k == 0) & ~px.sof
-        sof_early = consume & i.valid & (k != 0) & px.sof
-        eol_bad = consume & i.valid & ~sof_bad & ~sof_early & (px.eol != (ix == W - 1))
-        good = consume & i.valid & ~sof_bad & ~sof_early & ~eol_bad
+        f = FramingCheck(m, i, W, active=consume, at_start=k == 0, column=ix, status=self, stuck=poison)
+        good = f.good
         step = Signal()
         m.d.comb += [
             step.eq(out_free & (good | ~consume)),
-            i.ready.eq((good & out_free) | sof_bad | eol_bad),
-            self.error.eq(poison | dropping),
+            i.ready.eq((good & out_free) | f.drop),
             rd.addr.eq(ix), rd.en.eq(step & good),
             wr.addr.eq(x_last), wr.en.eq(step & have_prev),
             wr.data.eq(Cat(rd.data.as_value()[Shape.cast(self.shape).width:], p_last)),
         ]
-
-        with m.If(sof_bad):
-            m.d.sync += [dropping.eq(1), self.dropped.eq(self.dropped + 1)]
-            with m.If(~dropping):
-                m.d.sync += self.frame_errors.eq(self.frame_errors + 1)
-        with m.If(sof_early | eol_bad):
-            m.d.sync += [poison.eq(1), self.frame_errors.eq(self.frame_errors + 1)]
-        with m.If(eol_bad):
-            m.d.sync += self.dropped.eq(self.dropped + 1)
+        with m.If(f.sof_early | f.eol_bad):
+            m.d.sync += poison.eq(1)
+        f.taken(good & out_free)
         with m.If(good & out_free):
-            m.d.sync += [dropping.eq(0), ix.eq(ix + 1)]
+            m.d.sync += ix.eq(ix + 1)
             with m.If(ix == W - 1):
                 m.d.sync += ix.eq(0)
 

@@ -37,3 +37,32 @@ class SRAMSystem(wiring.Component):
             i_be=ctrl.bus.be, i_wdata=ctrl.bus.wdata, o_rdata=ctrl.bus.rdata,
         )
         return m
+
+
+class FrameStoreSystem(wiring.Component):
+    """:class:`hdl.frame_store.FrameStore` writing through port ``a`` of an :class:`SRAMSystem`.
+
+    Port ``b`` is left to the testbench (or the matcher) for reading the stored frames back.
+    """
+
+    def __init__(self, width, height, slots=8, addr_bits=ADDR_BITS):
+        from hdl.frame_store import FrameStore
+
+        self.store = FrameStore(width, height, slots, addr_bits)
+        self.addr_bits = addr_bits
+        members = {"b": In(client_port(addr_bits)), "latency": In(3)}
+        members.update({name: port for name, port in self.store.signature.members.items() if name != "mem"})
+        super().__init__(members)
+
+    def elaborate(self, platform):
+        m = Module()
+        m.submodules.store = store = self.store
+        m.submodules.sram = sram = SRAMSystem(self.addr_bits)
+        connect(m, store.mem, sram.a)
+        connect(m, wiring.flipped(self.b), sram.b)
+        connect(m, wiring.flipped(self.i), store.i)
+        connect(m, store.pair, wiring.flipped(self.pair))
+        m.d.comb += [sram.latency.eq(self.latency), store.pair_done.eq(self.pair_done)]
+        for name in ("stored", "skipped", "frame", "frames", "frame_errors", "dropped", "error"):
+            m.d.comb += getattr(self, name).eq(getattr(store, name))
+        return m

@@ -1,0 +1,161 @@
+"""Image address manager: grayscale frames into eight rotating SRAM slots. Spec: ``docs/frame_store.md``."""
+
+from amaranth import Cat, Const, Module, Mux, Signal
+from amaranth.lib import data, stream, wiring
+from amaranth.lib.wiring import In, Out
+
+from hdl.framing import FramingCheck
+from hdl.model.frame_store import slot_geometry
+from hdl.pixel import check_geometry, pixel_stream
+from hdl.sram import ADDR_BITS, client_port
+
+
+class PairLayout(data.StructLayout):
+    """A frame pair ready for matching: template frame k − 1 and search frame k, by slot base."""
+
+    def __init__(self, addr_bits=ADDR_BITS):
+        super().__init__({"template_base": addr_bits, "search_base": addr_bits,
+                          "template_frame": 16, "search_frame": 16})
+
+
+class FrameStore(wiring.Component):
+    """Write every frame of a grayscale stream into SRAM and offer consecutive pairs for matching.
+
+    Pixels are packed four to a 32-bit word, pixel ``x`` in byte ``x % 4``, rows word-aligned.
+    Each frame goes to the next free slot in rotation. A slot is busy while it holds the pair the
+    matcher took (until ``pair_done``), the pair on offer, or the last complete frame (the next
+    pair's template): at most five of eight, so a free slot always exists and no frame is lost.
+    When two consecutive frames are complete their pair is offered on ``pair``; a newer pair
+    replaces one the matcher has not taken yet, which counts in ``skipped``.
+
+    Parameters
+    ----------
+    width, height : int
+    slots : int
+        Slots in rotation (8 in the paper; at least 5).
+    addr_bits : int
+
+    Attributes
+    ----------
+    i : In(pixel_stream(8))
+    mem : Out(client_port())
+        Write requests to an :class:`hdl.sram.SRAMController` port (no reads are issued).
+    pair : Out(stream.Signature(PairLayout()))
+    pair_done : In(1)
+        Pulse: the matcher has finished with the pair it took last; its slots are released.
+    stored : Out(32)
+        Frames completely written.
+    skipped : Out(32)
+        Pairs replaced by a newer one before the matcher took them.
+    frame : Out(16)
+        Number of the frame being written (frames are numbered from 0 at reset).
+    frames, frame_errors, dropped, error
+        Framing status (``docs/pixel_stream.md``); ``frames`` counts frames started.
+    """
+
+    def __init__(self, width=640, height=480, slots=8, addr_bits=ADDR_BITS):
+        check_geometry(width, height)
+        if slots < 5:
+            raise ValueError("at least 5 slots are needed so that a free slot always exists")
+        self.width, self.height, self.slots, self.addr_bits = width, height, slots, addr_bits
+        self.words_per_row, self.slot_shift = slot_geometry(width, height, slots, addr_bits)
+        super().__init__({
+            "i": In(pixel_stream(8)), "mem": Out(client_port(addr_bits)),
+            "pair": Out(stream.Signature(PairLayout(addr_bits))), "pair_done": In(1),
+            "stored": Out(32), "skipped": Out(32), "frame": Out(16),
+            "frames": Out(32), "frame_errors": Out(32), "dropped": Out(32), "error": Out(1),
+        })
+
+    def elaborate(self, platform):
+        m = Module()
+        W, H, S = self.width, self.height, self.slots
+        i, req = self.i, self.mem.req
+        m.d.comb += self.mem.resp.ready.eq(1)
+
+        in_frame = Signal()
+        x, y = Signal(range(W)), Signal(range(H))
+        cur = Signal(range(S))                       # slot being written
+        row_addr = Signal(self.addr_bits)            # word address of the current row
+        acc = Signal(24)                             # pixels 0..2 of the word being assembled
+
+        # Slot bookkeeping: the taken pair, the offered pair and the last complete frame.
+        taken_t, taken_s, taken = Signal(range(S)), Signal(range(S)), Signal()
+        offer_t, offer_s = Signal(range(S)), Signal(range(S))
+        last_slot, last_frame, last_valid = Signal(range(S)), Signal(16), Signal()
+
+        def busy(s):
+            return ((taken & ((taken_t == s) | (taken_s == s)))
+                    | (self.pair.valid & ((offer_t == s) | (offer_s == s)))
+                    | (last_valid & (last_slot == s)))
+
+        free = Signal(range(S))
+        for step in reversed(range(1, S + 1)):       # first free slot after `cur`, in rotation
+            cand = (cur + step) % S
+            with m.If(~busy(cand)):
+                m.d.comb += free.eq(cand)
+
+        can_issue = ~req.valid | req.ready
+        f = FramingCheck(m, i, W, active=1, at_start=~in_frame, column=x, status=self)
+        take = f.good & can_issue
+        m.d.comb += i.ready.eq(take | f.drop)
+        f.taken(take)
+
+        px = i.payload.data
+        start = ~in_frame                            # a good pixel here carries sof
+        row = Mux(start, free << self.slot_shift, row_addr)
+        byte = x[:2]
+        word_done = (byte == 3) | (x == W - 1)
+        final = (x == W - 1) & (y == H - 1)
+        final_pending = Signal()                     # the frame's last write is in the request register
+        number = Signal(16)                          # number of the frame being written
+        m.d.comb += self.frame.eq(number)
+        complete = req.valid & req.ready & final_pending
+        with m.If(req.ready):
+            m.d.sync += [req.valid.eq(0), final_pending.eq(0)]
+        with m.If(take):
+            m.d.sync += x.eq(x + 1)
+            with m.If(start):
+                m.d.sync += [cur.eq(free), in_frame.eq(1), y.eq(0), number.eq(self.frames),
+                             self.frames.eq(self.frames + 1)]
+            with m.If(~word_done):
+                m.d.sync += acc.word_select(byte, 8).eq(px)
+            with m.Else():
+                m.d.sync += [
+                    req.valid.eq(1), req.payload.we.eq(1),
+                    req.payload.addr.eq(row + (x >> 2)),
+                    # Bytes above `byte` in acc are stale at a row's end: keep only those below it.
+                    req.payload.data.eq((Cat(acc, Const(0, 8)) & ((Const(1, 32) << (byte * 8)) - 1))
+                                        | (px << (byte * 8))),
+                    req.payload.be.eq(((2 << byte) - 1)[:4]),       # bytes 0..byte
+                    final_pending.eq(final),
+                ]
+            with m.If(x == W - 1):
+                m.d.sync += [x.eq(0), y.eq(y + 1), row_addr.eq(row + self.words_per_row)]
+                with m.If(y == H - 1):
+                    m.d.sync += in_frame.eq(0)
+            with m.Else():
+                m.d.sync += row_addr.eq(row)
+        with m.If(f.sof_early | f.eol_bad):          # the frame ends incomplete; its slot is not used
+            m.d.sync += [in_frame.eq(0), x.eq(0)]
+
+
+        # Pair on offer and pair taken.
+        pair = self.pair
+        m.d.comb += [
+            pair.payload.template_base.eq(offer_t << self.slot_shift),
+            pair.payload.search_base.eq(offer_s << self.slot_shift),
+        ]
+        with m.If(pair.valid & pair.ready):
+            m.d.sync += [pair.valid.eq(0), taken.eq(1), taken_t.eq(offer_t), taken_s.eq(offer_s)]
+        with m.Elif(self.pair_done):
+            m.d.sync += taken.eq(0)
+        with m.If(complete):
+            m.d.sync += [self.stored.eq(self.stored + 1), last_slot.eq(cur), last_frame.eq(number),
+                         last_valid.eq(1)]
+            with m.If(last_valid & (last_frame == number - 1)):
+                m.d.sync += [pair.valid.eq(1), offer_t.eq(last_slot), offer_s.eq(cur),
+                             pair.payload.template_frame.eq(last_frame),
+                             pair.payload.search_frame.eq(number)]
+                with m.If(pair.valid & ~pair.ready):
+                    m.d.sync += self.skipped.eq(self.skipped + 1)
+        return m
