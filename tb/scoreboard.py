@@ -29,3 +29,19 @@ def compare_values(what, expected, actual):
     """Assert equality of two scalars or sequences with a message naming both."""
     if np.any(np.asarray(expected) != np.asarray(actual)):
         raise AssertionError(f"{what}: expected {expected}, got {actual}")
+
+
+def compare_records(what, expected, actual, fields):
+    """Assert two record sequences (dicts or structured arrays of ``fields``) are equal, naming
+    the first differing record."""
+    exp = np.stack([np.asarray(expected[f], np.int64) for f in fields], -1).reshape(-1, len(fields))
+    got = np.stack([np.asarray(actual[f], np.int64) for f in fields], -1).reshape(-1, len(fields))
+    n = min(len(exp), len(got))
+    bad = np.flatnonzero((exp[:n] != got[:n]).any(axis=-1))
+    if len(bad) or len(exp) != len(got):
+        at = int(bad[0]) if len(bad) else n
+        raise AssertionError(
+            f"{what}: {len(got)} records from the DUT, {len(exp)} expected; first difference at "
+            f"record {at}: expected {exp[at].tolist() if at < len(exp) else None}, "
+            f"got {got[at].tolist() if at < len(got) else None} ({', '.join(fields)})"
+        )

@@ -1,0 +1,220 @@
+"""Streak finder: runs of each colour class in each row become records. Spec: ``docs/streak.md``."""
+
+from amaranth import Cat, Const, Module, Mux, Signal, Value
+from amaranth.lib import data, stream, wiring
+from amaranth.lib.memory import Memory
+from amaranth.lib.wiring import In, Out
+from amaranth.utils import ceil_log2
+
+from hdl.model.colour_class import MAX_CLASSES
+from hdl.pixel import check_geometry, pixel_stream
+
+
+class StreakLayout(data.StructLayout):
+    """One record: class ``cls``, ``row``, inclusive ``first`` and ``last`` columns."""
+
+    def __init__(self, width, height):
+        xw, yw = check_geometry(width, height)
+        super().__init__({"cls": ceil_log2(MAX_CLASSES), "row": yw, "first": xw, "last": xw})
+
+
+class _EventLayout(data.StructLayout):
+    """Everything that ended at one input pixel at column ``x``: runs whose last pixel is
+    ``x − 1`` (``prev``) and, at the end of a line, runs whose last pixel is ``x`` (``here``),
+    with the first column of each class's run."""
+
+    def __init__(self, xw, yw):
+        super().__init__({"row": yw, "x": xw, "prev": MAX_CLASSES, "here": MAX_CLASSES,
+                          "firsts": data.ArrayLayout(xw, MAX_CLASSES)})
+
+
+class _Queue:
+    """A first-word-fall-through FIFO of ``depth`` words built into module ``m``.
+
+    ``lib.fifo`` queues are submodules, which Amaranth emits as separate Verilog modules; built
+    in place, the core stays one module (one module per generated file, ``docs/lint.md``).
+    The read port is asynchronous (distributed RAM at these depths), so ``r_data`` is the head.
+    Signals as ``lib.fifo``: ``w_data``, ``w_en``, ``w_rdy``, ``r_data``, ``r_en``, ``r_rdy``.
+    """
+
+    def __init__(self, m, width, depth):
+        m.submodules.queue = mem = Memory(shape=width, depth=depth, init=[])
+        wr, rd = mem.write_port(), mem.read_port(domain="comb")
+        wp, rp = Signal(range(depth)), Signal(range(depth))
+        level = Signal(range(depth + 1))
+        self.w_data, self.w_en, self.w_rdy = Signal(width), Signal(), Signal()
+        self.r_data, self.r_en, self.r_rdy = Signal(width), Signal(), Signal()
+        write = self.w_en & self.w_rdy
+        read = self.r_en & self.r_rdy
+        m.d.comb += [self.w_rdy.eq(level != depth), self.r_rdy.eq(level != 0),
+                     wr.addr.eq(wp), wr.data.eq(self.w_data), wr.en.eq(write),
+                     rd.addr.eq(rp), self.r_data.eq(rd.data)]
+        with m.If(write):
+            m.d.sync += wp.eq(Mux(wp == depth - 1, 0, wp + 1))
+        with m.If(read):
+            m.d.sync += rp.eq(Mux(rp == depth - 1, 0, rp + 1))
+        m.d.sync += level.eq(level + write - read)
+
+
+def _popcount(value):
+    return sum(value[k] for k in range(len(value)))
+
+
+class StreakFinder(wiring.Component):
+    """Find the runs of every class in an 8-bit class-mask stream and stream them out as records.
+
+    The input is always ready (a camera-side stream cannot be stalled): every pixel is examined in
+    the cycle it arrives. Each pixel ends at most one *event* (all the runs that end there, up to 8
+    records); events enter a FIFO of ``depth`` entries and a serialiser emits their records one
+    per clock in order (row, last, class). An event that finds the FIFO full is lost and its
+    records are counted in ``overflow``. A run is recorded when its end is seen: the next pixel of
+    its line arrived without its class bit, or its last pixel is at the end of a line.
+
+    Framing (``docs/pixel_stream.md``): a frame that ends early (early ``sof``, misplaced ``eol``)
+    counts as a frame; its open runs are discarded.
+
+    Parameters
+    ----------
+    width, height : int
+        Frame geometry (width ≥ 2).
+    depth : int
+        Event FIFO entries.
+
+    Attributes
+    ----------
+    i : In(pixel_stream(8))
+    o : Out(stream.Signature(StreakLayout))
+    frames, frame_errors, dropped : Out(32)
+        As for every frame-aware core.
+    error : Out(1)
+        High from a framing error until a frame completes without one.
+    count : Out(32)
+        Records queued for the last completed frame (what the consumer reads for it).
+    overflow : Out(32)
+        Records lost because the FIFO was full, since reset (wrapping).
+    """
+
+    def __init__(self, width=640, height=480, depth=16):
+        xw, yw = check_geometry(width, height)
+        if width < 2:
+            raise ValueError("the streak finder needs frames at least 2 pixels wide")
+        self.width, self.height, self.depth, self.xw, self.yw = width, height, depth, xw, yw
+        super().__init__({
+            "i": In(pixel_stream(8)), "o": Out(stream.Signature(StreakLayout(width, height))),
+            "frames": Out(32), "frame_errors": Out(32), "dropped": Out(32), "error": Out(1),
+            "count": Out(32), "overflow": Out(32),
+        })
+
+    def elaborate(self, platform):
+        m = Module()
+        find_streaks(m, self.i, self.o, self, self.width, self.height, self.depth)
+        return m
+
+
+def find_streaks(m, i, o, status, width, height, depth):
+    """Add the :class:`StreakFinder` logic to module ``m``: class masks from stream ``i``, records
+    to stream ``o``, counters to the like-named signals of ``status``."""
+    W, H, C = width, height, MAX_CLASSES
+    xw, yw = check_geometry(width, height)
+    layout = _EventLayout(xw, yw)
+    fifo = _Queue(m, layout.size, depth)
+
+    # --- framing and run tracking ------------------------------------------------------------
+    in_frame, dropping, error = Signal(), Signal(), Signal()
+    k = Signal(range(W * H))
+    ix, iy = Signal(range(W)), Signal(range(H))
+    prev = Signal(C)                        # class bits of the previous pixel of this line
+    first = Signal(data.ArrayLayout(xw, C))
+    acc = Signal(32)                        # records queued for the current frame
+
+    px = i.payload
+    mask = px.data
+
+    def wire(name, value):
+        # A named net per shared term: the expressions are used many times, and without this
+        # each use is its own copy in the Verilog (slow in event-driven simulators).
+        sig = Signal(Value.cast(value).shape(), name=name)
+        m.d.comb += sig.eq(value)
+        return sig
+
+    start = wire("start", i.valid & px.sof)                 # rule 2: an early sof starts a frame
+    early = wire("early", start & in_frame)
+    junk = wire("junk", i.valid & ~px.sof & ~in_frame)      # rule 1
+    col = wire("col", Mux(start, 0, ix))
+    row = wire("row", Mux(start, 0, iy))
+    take = wire("take", i.valid & (start | in_frame))
+    bad_eol = wire("bad_eol", take & (px.eol != (col == W - 1)))   # rule 3
+    good = wire("good", take & ~bad_eol)
+    last_px = wire("last_px", good & (Mux(start, 0, k) == W * H - 1))
+
+    pm = wire("pm", Mux(col == 0, 0, prev))                 # no run continues into column 0
+    event = data.View(layout, Signal(layout))
+    m.d.comb += [
+        event.row.eq(row), event.x.eq(col),
+        event.prev.eq(pm & ~mask), event.here.eq(Mux(px.eol, mask, 0)),
+    ]
+    for c in range(C):
+        m.d.comb += event.firsts[c].eq(Mux(pm[c], first[c], col))
+    ends = wire("ends", Cat(event.prev, event.here))
+    n_ends = wire("n_ends", _popcount(ends))
+    push = wire("push", good & (ends != 0))
+    # Gated so that the wide queue word only changes when it is written (simulation speed).
+    m.d.comb += [fifo.w_data.eq(Mux(push, event.as_value(), 0)), fifo.w_en.eq(push),
+                 i.ready.eq(1), status.error.eq(error)]
+    queued = wire("queued", Mux(push & fifo.w_rdy, n_ends, 0))
+
+    with m.If(push & ~fifo.w_rdy):
+        m.d.sync += status.overflow.eq(status.overflow + n_ends)
+    with m.If(good):
+        m.d.sync += [prev.eq(Mux(px.eol, 0, mask)), k.eq(Mux(start, 0, k) + 1),
+                     ix.eq(Mux(px.eol, 0, col + 1)), iy.eq(Mux(px.eol, row + 1, row)),
+                     in_frame.eq(1)]
+        for c in range(C):
+            with m.If(mask[c] & ~pm[c]):                    # a run of class c starts here
+                m.d.sync += first[c].eq(col)
+    # Frame accounting; later statements take precedence, so completion comes last.
+    with m.If(good):
+        m.d.sync += acc.eq(Mux(early, 0, acc) + queued)
+    with m.If(early):
+        m.d.sync += [status.frames.eq(status.frames + 1), status.count.eq(acc)]
+    with m.If(start):
+        m.d.sync += dropping.eq(0)
+    with m.If(junk):
+        m.d.sync += [status.dropped.eq(status.dropped + 1), dropping.eq(1)]
+    with m.If((junk & ~dropping) | early | bad_eol):
+        m.d.sync += [status.frame_errors.eq(status.frame_errors + 1 + (early & bad_eol)), error.eq(1)]
+    with m.If(bad_eol):
+        # The frame (the one just started, after an early sof) ends; wait for the next sof.
+        m.d.sync += [status.dropped.eq(status.dropped + 1), in_frame.eq(0), prev.eq(0), acc.eq(0),
+                     status.frames.eq(status.frames + 1 + early),
+                     status.count.eq(Mux(early, 0, acc))]
+    with m.If(last_px):
+        m.d.sync += [in_frame.eq(0), acc.eq(0), error.eq(0),
+                     status.frames.eq(status.frames + 1 + early),
+                     status.count.eq(Mux(early, 0, acc) + queued)]
+
+    # --- serialiser: one record per clock from the FIFO head -------------------------------
+    held = Signal(layout)
+    rem = Signal(2 * C)                     # records of the held event still to emit
+    j = Signal(range(2 * C))
+    for b in reversed(range(2 * C)):        # lowest set bit wins: prev before here, class order
+        with m.If(rem[b]):
+            m.d.comb += j.eq(b)
+    out_free = wire("out_free", ~o.valid | o.ready)
+    busy = wire("busy", rem != 0)
+    cls = j[:ceil_log2(C)]
+    with m.If(out_free):
+        m.d.sync += o.valid.eq(busy)
+        with m.If(busy):
+            m.d.sync += [
+                o.payload.cls.eq(cls), o.payload.row.eq(held.row),
+                o.payload.first.eq(held.firsts[cls]),
+                o.payload.last.eq(Mux(j < C, held.x - 1, held.x)),
+                rem.eq(rem & ~(Const(1, 2 * C) << j)),
+            ]
+    single = (rem & (rem - 1)) == 0
+    load = wire("load", fifo.r_rdy & (~busy | (out_free & single)))
+    view = data.View(layout, fifo.r_data)
+    m.d.comb += fifo.r_en.eq(load)
+    with m.If(load):
+        m.d.sync += [held.eq(fifo.r_data), rem.eq(Cat(view.prev, view.here))]
