@@ -1,0 +1,56 @@
+"""The colour pipeline: RGB → HSV → class mask → streak records. Spec: ``docs/streak.md``."""
+
+from amaranth import Module
+from amaranth.lib import stream, wiring
+from amaranth.lib.wiring import In, Out
+
+from hdl.colour_class import ColourClassifier, classify, thresholds_port
+from hdl.hsv import HSVLayout, RGBToHSV, rgb_to_hsv
+from hdl.model.colour_class import MAX_CLASSES
+from hdl.pixel import RGBLayout, pixel_stream
+from hdl.streak import StreakLayout, find_streaks
+
+STATUS = ("frames", "frame_errors", "dropped", "error", "count", "overflow")
+
+
+class ColourPipeline(wiring.Component):
+    """:class:`RGBToHSV`, :class:`ColourClassifier` and :class:`~hdl.streak.StreakFinder` in a row (§V.A).
+
+    The streak finder never stalls its input, so neither does the pipeline: ``i.ready`` is
+    always high and one RGB pixel is taken per clock. Records leave on ``o``; the status outputs
+    are the streak finder's.
+
+    Parameters
+    ----------
+    width, height, depth : int
+        As for :class:`StreakFinder`.
+
+    Attributes
+    ----------
+    i : In(pixel_stream(RGBLayout()))
+    o : Out(stream.Signature(StreakLayout))
+    thresholds, enable : In
+        As for :class:`ColourClassifier`.
+    frames, frame_errors, dropped, error, count, overflow : Out
+        As for :class:`StreakFinder`.
+    """
+
+    LATENCY = RGBToHSV.LATENCY + ColourClassifier.LATENCY
+
+    def __init__(self, width=640, height=480, depth=16):
+        self.width, self.height, self.depth = width, height, depth
+        super().__init__({
+            "i": In(pixel_stream(RGBLayout())), "o": Out(stream.Signature(StreakLayout(width, height))),
+            "thresholds": In(thresholds_port()), "enable": In(MAX_CLASSES),
+            **{name: Out(1 if name == "error" else 32) for name in STATUS},
+        })
+
+    def elaborate(self, platform):
+        # The stages are added to one module (not submodules) so the Verilog stays one module.
+        m = Module()
+        hsv = pixel_stream(HSVLayout()).create()
+        mask = pixel_stream(8).create()
+        rgb_to_hsv(m, self.i, hsv)
+        classify(m, hsv, mask, self.thresholds, self.enable)
+        find_streaks(m, mask, self.o, self, self.width, self.height, self.depth)
+        return m
