@@ -16,6 +16,23 @@ class CommandError(Exception):
     """Bad input or a failed run, reported as one line on stderr."""
 
 
+def read_image(path, flags):
+    """Decode an image file with ``cv2.imdecode`` flags; :class:`CommandError` if that fails."""
+    import cv2
+    import numpy as np
+
+    # Decoding from bytes keeps OpenCV from printing its own warning for a missing file.
+    try:
+        with open(path, "rb") as f:
+            data = np.frombuffer(f.read(), np.uint8)
+    except OSError as exc:
+        raise CommandError(f"cannot read image {path}: {exc.strerror}") from None
+    image = cv2.imdecode(data, flags) if data.size else None
+    if image is None:
+        raise CommandError(f"cannot read image {path}: not an image format OpenCV decodes")
+    return image
+
+
 def _parser():
     parser = argparse.ArgumentParser(prog="heliovision", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")

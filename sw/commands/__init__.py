@@ -10,4 +10,5 @@ COMMANDS = [
     "similarity",
     "calibrate",
     "features",
+    "segment",
 ]

@@ -4,10 +4,9 @@ import json
 import re
 
 import cv2
-import numpy as np
 
 from sw.calibration import BoardNotFound, calibrate, find_corners
-from sw.cli import CommandError
+from sw.cli import CommandError, read_image
 
 NAME = "calibrate"
 HELP = "fit the radial distortion correction (Eq. 7) from checkerboard photos"
@@ -29,16 +28,7 @@ def parse_board(text):
 
 
 def _read_gray(path):
-    # Decoding from bytes keeps OpenCV from printing its own warning for a missing file.
-    try:
-        with open(path, "rb") as f:
-            data = np.frombuffer(f.read(), np.uint8)
-    except OSError as exc:
-        raise CommandError(f"cannot read image {path}: {exc.strerror}") from None
-    image = cv2.imdecode(data, cv2.IMREAD_GRAYSCALE) if data.size else None
-    if image is None:
-        raise CommandError(f"cannot read image {path}: not an image format OpenCV decodes")
-    return image
+    return read_image(path, cv2.IMREAD_GRAYSCALE)
 
 
 def run(args):

@@ -1,0 +1,157 @@
+"""``heliovision segment IMAGE``: the colour pipeline (HSV, classes, streaks) on one image."""
+
+import contextlib
+import json
+import os
+import pathlib
+import sys
+import tempfile
+
+NAME = "segment"
+HELP = "run the colour pipeline on an image and print its streak records"
+DEFAULT_CLASSES = pathlib.Path(__file__).resolve().parent.parent / "data" / "classes.json"
+BACKENDS = ("model", "icarus", "verilator")
+
+
+def add_arguments(parser):
+    parser.add_argument("image", metavar="IMAGE",
+                        help="any image OpenCV reads (colour; a grey image is taken as R = G = B)")
+    parser.add_argument("--classes", metavar="FILE", default=str(DEFAULT_CLASSES),
+                        help="colour classes JSON (default: the paper's red and cyan, sw/data/classes.json)")
+    parser.add_argument("--mask", metavar="OUT.png",
+                        help="write the class mask (bit k = class k) as an 8-bit PNG")
+    parser.add_argument("--backend", choices=BACKENDS, default="model",
+                        help="golden model (default) or the RTL on a simulator")
+
+
+def read_classes(path):
+    """``(names, table, enable)`` from a classes file (format in ``docs/cli.md``)."""
+    from hdl.model.colour_class import threshold_table
+    from sw.cli import CommandError
+
+    try:
+        with open(path) as f:
+            doc = json.load(f)
+    except OSError as exc:
+        raise CommandError(f"cannot read classes file {path}: {exc.strerror}") from None
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise CommandError(f"classes file {path} is not JSON: {exc}") from None
+    classes = doc.get("classes") if isinstance(doc, dict) else None
+    if not isinstance(classes, list) or not classes:
+        raise CommandError(f"{path}: expected an object with a non-empty list \"classes\"")
+    for k, c in enumerate(classes):
+        if not isinstance(c, dict) or any(ch not in c for ch in "hsv"):
+            raise CommandError(f"{path}: class {k} needs \"h\", \"s\" and \"v\" ranges [lo, hi]")
+    try:
+        table, enable = threshold_table(classes)
+    except (ValueError, TypeError) as exc:
+        raise CommandError(f"{path}: {exc}") from None
+    return [str(c.get("name", f"class{k}")) for k, c in enumerate(classes)], table, enable
+
+
+@contextlib.contextmanager
+def _stdout_to_stderr():
+    # Simulator builds and the runner write progress to stdout, which --json keeps for its object.
+    sys.stdout.flush()
+    saved = os.dup(1)
+    os.dup2(2, 1)
+    try:
+        with contextlib.redirect_stdout(sys.stderr):
+            yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+def _rtl(backend, rgb, table, enable):
+    """Records ``(N, 4)`` and the RTL's ``count`` and ``overflow`` from the cocotb bench."""
+    import numpy as np
+
+    from sw.cli import CommandError
+
+    # tb/ is not installed; from a source checkout (an editable install) it sits next to sw/.
+    root = pathlib.Path(__file__).resolve().parents[2]
+    if (root / "tb" / "runner.py").exists() and str(root) not in sys.path:
+        sys.path.insert(0, str(root))
+    try:
+        from tb.test_colour_pipeline import run_pipeline_rtl
+    except ImportError as exc:
+        raise CommandError(f"--backend {backend} needs a source checkout with tb/ (the testbenches are "
+                           f"not installed): {exc}") from None
+    h, w = rgb.shape[:2]
+    with tempfile.TemporaryDirectory() as tmp:
+        image, out = os.path.join(tmp, "image.npy"), os.path.join(tmp, "records.json")
+        np.save(image, rgb)
+        seg = {"image": image, "out": out, "table": table.tolist(), "enable": int(enable)}
+        try:
+            with _stdout_to_stderr():
+                run_pipeline_rtl(backend, w, h, segment=seg, seed=0)
+        except Exception as exc:    # a missing simulator, a failed build or a failed run
+            raise CommandError(f"{backend} run failed: {str(exc).splitlines()[0]}") from None
+        with open(out) as f:
+            result = json.load(f)
+    records = np.array(result["records"], np.int64).reshape(-1, 4)
+    if result["count"] != len(records):
+        raise CommandError(f"{backend}: {len(records)} records came out, the core counted {result['count']}")
+    return records, result["overflow"]
+
+
+def run(args):
+    import cv2
+    import numpy as np
+
+    from hdl.model.colour_class import classify
+    from hdl.model.hsv import rgb2hsv
+    from hdl.model.streak import mask_from_streaks, streaks
+    from hdl.pixel import MAX_HEIGHT, MAX_WIDTH
+    from sw.cli import CommandError, read_image
+
+    names, table, enable = read_classes(args.classes)
+    rgb = np.ascontiguousarray(read_image(args.image, cv2.IMREAD_COLOR)[..., ::-1])
+    h, w = rgb.shape[:2]
+    if not (2 <= w <= MAX_WIDTH and 1 <= h <= MAX_HEIGHT):
+        raise CommandError(f"image {w}x{h} outside the pipeline's 2..{MAX_WIDTH} x 1..{MAX_HEIGHT}")
+    if args.backend == "model":
+        rec = streaks(classify(rgb2hsv(rgb), table, enable))
+        records = np.stack([rec[f].astype(np.int64) for f in ("class", "row", "first", "last")], -1)
+        overflow = 0
+    else:
+        records, overflow = _rtl(args.backend, rgb, table, enable)
+    mask_path = None
+    if args.mask:
+        from sw.components import STREAK_DTYPE
+
+        structured = np.zeros(len(records), STREAK_DTYPE)
+        for j, f in enumerate(("class", "row", "first", "last")):
+            structured[f] = records[:, j]
+        if not cv2.imwrite(args.mask, mask_from_streaks(structured, h, w)):
+            raise CommandError(f"cannot write mask {args.mask}")
+        mask_path = args.mask
+    per_class = np.bincount(records[:, 0], minlength=len(names))[:len(names)] if len(records) else \
+        np.zeros(len(names), np.int64)
+    return {
+        "backend": args.backend,
+        "image": args.image,
+        "width": w,
+        "height": h,
+        "classes": names,
+        "streaks": [{"class": int(c), "row": int(y), "first": int(a), "last": int(b)}
+                    for c, y, a, b in records],
+        "count": len(records),
+        "per_class": [int(n) for n in per_class],
+        "overflow": int(overflow),
+        "mask": mask_path,
+    }
+
+
+def text(result):
+    lines = [f"{result['count']} streaks in {result['width']}x{result['height']} ({result['backend']}): "
+             + ", ".join(f"{n} {c}" for n, c in zip(result["per_class"], result["classes"]))]
+    if result["overflow"]:
+        lines.append(f"warning: {result['overflow']} records lost to the streak FIFO overflowing")
+    lines += [f"{s['class']} {result['classes'][s['class']]:>8s} row {s['row']:4d}  "
+              f"{s['first']:4d}..{s['last']:4d}" for s in result["streaks"]]
+    if result["mask"]:
+        lines.append(f"class mask written to {result['mask']}")
+    return "\n".join(lines)
