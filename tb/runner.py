@@ -80,6 +80,7 @@ def run(sim_name, core, factory, params, test_module, env=None, seed=None, extra
     the top level instantiates (``hdl/sim/``). Raises ``AssertionError`` when a test fails.
     Returns the wall time of the simulation alone (without conversion and build), in seconds.
     """
+    from cocotb_tools.check_results import get_results
     from cocotb_tools.runner import get_runner
 
     sim = simulators.get(sim_name)
@@ -109,7 +110,9 @@ def run(sim_name, core, factory, params, test_module, env=None, seed=None, extra
                                          + _tail(build_dir / "build.log")) from exc
                 stamp.write_text(digest)
         print(f"[heliovision] {core} ({src.name}) on {sim}, seed {seed}", file=sys.stderr)
-        extra = {"HV_TEST": json.dumps(env or {}), "PYTHONPATH": str(ROOT)}
+        extra = {"HV_TEST": json.dumps(env or {})}
+        if str(ROOT) not in sys.path:               # cocotb passes sys.path on as PYTHONPATH
+            sys.path.insert(0, str(ROOT))
         results = build_dir / f"results-{os.getpid()}.xml"
         log = build_dir / f"sim-{os.getpid()}.log"
         t0 = time.perf_counter()
@@ -118,7 +121,11 @@ def run(sim_name, core, factory, params, test_module, env=None, seed=None, extra
                         build_dir=build_dir,
                         test_dir=build_dir, seed=seed, waves=waves, extra_env=extra,
                         timescale=TIMESCALE, results_xml=str(results), log_file=log)
-        except SystemExit as exc:
+            # Outside pytest (make bench, the --backend commands) cocotb does not check the results.
+            tests, failed = get_results(results)
+            if failed or not tests:
+                raise SystemExit(1)
+        except (SystemExit, RuntimeError) as exc:
             raise AssertionError(
                 f"cocotb {test_module} failed on {sim} (seed {seed}; replay with HV_SEED={seed}); "
                 f"log {log}, last lines:\n{_tail(log)}"

@@ -32,14 +32,15 @@ async def _matcher(dut, tb, cfg, framing, w, h, taken, stop):
     from tb.payload import pack, unpack
 
     rng = np.random.default_rng(cfg["seed"] + 1)
-    wpr, _ = slot_geometry(w, h, 8, ADDR_BITS)
+    bits = cfg["addr_bits"]
+    wpr, _ = slot_geometry(w, h, 8, bits)
     words = np.arange(h * wpr)
     addr_of = (words // wpr) * wpr + words % wpr
     while not stop["done"]:
         await RisingEdge(dut.clk)
         if not dut.pair__valid.value:
             continue
-        pair = unpack(PairLayout(ADDR_BITS), [int(dut.pair__payload.value)])
+        pair = unpack(PairLayout(bits), [int(dut.pair__payload.value)])
         stop["busy"] = True
         dut.pair__ready.value = 1
         await RisingEdge(dut.clk)
@@ -51,7 +52,7 @@ async def _matcher(dut, tb, cfg, framing, w, h, taken, stop):
             await RisingEdge(dut.clk)
         for which, frame_no in (("template_base", t), ("search_base", s)):
             base = int(pair[which][0])
-            reqs = pack(SRAMRequest(ADDR_BITS), addr=base + addr_of)
+            reqs = pack(SRAMRequest(bits), addr=base + addr_of)
             src = streams.Source(dut, "b__req", reqs, tb._pause(7, 997))
             snk = streams.Sink(dut, "b__resp", tb._pause(8, 991), len(reqs))
             await streams.run(dut.clk, [src], [snk], timeout=20 * len(reqs) + 100)
@@ -78,7 +79,7 @@ async def _run(dut):
 
     from hdl.pixel import PixelLayout
     from tb import streams
-    from tb.coretb import CoreTB, config
+    from tb.coretb import CoreTB, config, report
     from tb.payload import pack
     from tb.scoreboard import compare_values
 
@@ -112,6 +113,8 @@ async def _run(dut):
     compare_values("frames", len(framing.frames), int(dut.frames.value))
     compare_values("frame_errors", framing.errors, int(dut.frame_errors.value))
     compare_values("dropped", framing.dropped, int(dut.dropped.value))
+    tb.cycles, tb.latency = src.cycles[-1] - src.cycles[0] + 1, 0
+    report(tb, frames=len(framing.frames), pixels=len(data))
     if cfg.get("expect_skips"):
         assert int(dut.skipped.value) > 0, "the slow matcher skipped no pair: the test tests nothing"
     if cfg.get("all_slots"):
@@ -129,7 +132,7 @@ except ImportError:  # pragma: no cover
 def _sim(sim, size, **cfg):
     runner.run(sim, "frame_store_system", "hdl.sim.harness:FrameStoreSystem",
                {"width": size[0], "height": size[1], "addr_bits": ADDR_BITS}, "tb.test_frame_store",
-               env={"size": size, **cfg}, extra_sources=[ZBT_SRAM])
+               env={"size": size, "addr_bits": ADDR_BITS, **cfg}, extra_sources=[ZBT_SRAM])
 
 
 KINDS = ["texture", "noise", "edges", "checkerboard", "texture", "noise", "texture", "edges", "noise",

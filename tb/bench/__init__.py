@@ -9,7 +9,9 @@ updates one group and runs stay comparable.
 GROUPS = [
     "rgb2gray",
     "window",
+    "colour",
     "harris",
+    "sram",
     "sim",
     "ransac",
     "components",

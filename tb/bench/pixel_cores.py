@@ -6,11 +6,13 @@ import tempfile
 from tb import runner
 
 
-def measure(sim, core, factory, params, test_module, **cfg):
+def measure(sim, core, factory, params, test_module, extra_sources=(), **cfg):
     """Run one configured bench; its report plus the simulation's wall time (``seconds``)."""
     with tempfile.NamedTemporaryFile(suffix=".json") as fh:
-        wall = runner.run(sim, core, factory, params, test_module, env={**cfg, "result": fh.name}, seed=1)
+        wall = runner.run(sim, core, factory, params, test_module, env={**cfg, "result": fh.name}, seed=1,
+                          extra_sources=extra_sources)
         result = json.loads(open(fh.name).read())
     result["seconds"] = wall
-    result["cycles_per_pixel"] = (result["cycles"] - result["latency"]) / result["pixels"]
+    if "pixels" in result:
+        result["cycles_per_pixel"] = (result["cycles"] - result["latency"]) / result["pixels"]
     return result
