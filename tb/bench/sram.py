@@ -20,8 +20,8 @@ def run():
                 extra_sources=[ZBT_SRAM])
     f = measure("verilator", "frame_store_system", "hdl.sim.harness:FrameStoreSystem",
                 {"width": 640, "height": 480, "addr_bits": 20}, "tb.test_frame_store",
-                size=[640, 480], addr_bits=20, kinds=["texture", "noise"], pattern="none", matcher_delay=0, seed=1,
-                extra_sources=[ZBT_SRAM])
+                size=[640, 480], addr_bits=20, kinds=["texture", "noise"], pattern="none",
+                matcher_delay=0, seed=1, extra_sources=[ZBT_SRAM])
     out = {"sram.accesses_per_cycle": s["accesses_per_cycle"]}
     for p in "ab":
         out[f"sram.{p}_read_latency_mean"] = s[f"{p}_read_latency_mean"]
