@@ -140,7 +140,8 @@ async def check_records(dut, cfg, words, framing):
         lat = np.asarray(cycles["o"]) - np.asarray(cycles["i"])[last_pixel]
         report(tb, pixels=len(per_frame) * w * h, records=len(expected),
                records_per_frame=len(expected) / len(per_frame),
-               record_latency_min=int(lat.min(initial=0)), record_latency_max=int(lat.max(initial=0)),
+               record_latency_min=int(lat.min()) if len(lat) else None,
+               record_latency_max=int(lat.max()) if len(lat) else None,
                input_cycles=int(cycles["i"][-1] - cycles["i"][0] + 1))
     return tb
 

@@ -11,7 +11,6 @@ GROUPS = [
     "window",
     "colour",
     "harris",
-    "sram",
     "sim",
     "ransac",
     "components",
