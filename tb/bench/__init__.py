@@ -11,6 +11,7 @@ GROUPS = [
     "window",
     "colour",
     "harris",
+    "sram",
     "sim",
     "ransac",
     "components",
