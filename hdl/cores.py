@@ -2,8 +2,12 @@
 
 from hdl.colour_class import ColourClassifier
 from hdl.colour_pipeline import ColourPipeline
+from hdl.frame_store import FrameStore
+from hdl.harris import Harris
 from hdl.hsv import RGBToHSV
+from hdl.rank import RankTransform
 from hdl.rgb2gray import RGBToGray
+from hdl.sram import SRAMController
 from hdl.streak import StreakFinder
 from hdl.window import WindowGenerator
 
@@ -16,4 +20,8 @@ CORES = {
     "colour_pipeline": lambda: ColourPipeline(width=640, height=480),
     "window3": lambda: WindowGenerator(n=3, width=640, height=480),
     "window5": lambda: WindowGenerator(n=5, width=640, height=480),
+    "harris": lambda: Harris(width=640, height=480),
+    "rank": lambda: RankTransform(width=640, height=480),
+    "sram_controller": SRAMController,
+    "frame_store": lambda: FrameStore(width=640, height=480),
 }

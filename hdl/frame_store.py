@@ -1,13 +1,13 @@
 """Image address manager: grayscale frames into eight rotating SRAM slots. Spec: ``docs/frame_store.md``."""
 
-from amaranth import Cat, Const, Module, Mux, Signal
+from amaranth import Const, Module, Mux, Signal
 from amaranth.lib import data, stream, wiring
 from amaranth.lib.wiring import In, Out
 
 from hdl.framing import FramingCheck
 from hdl.model.frame_store import slot_geometry
 from hdl.pixel import check_geometry, pixel_stream
-from hdl.sram import ADDR_BITS, client_port
+from hdl.sram import ADDR_BITS, SRAMRequest
 
 
 class PairLayout(data.StructLayout):
@@ -38,8 +38,8 @@ class FrameStore(wiring.Component):
     Attributes
     ----------
     i : In(pixel_stream(8))
-    mem : Out(client_port())
-        Write requests to an :class:`hdl.sram.SRAMController` port (no reads are issued).
+    mem : Out(stream.Signature(SRAMRequest()))
+        Write requests for the ``req`` stream of an :class:`hdl.sram.SRAMController` port.
     pair : Out(stream.Signature(PairLayout()))
     pair_done : In(1)
         Pulse: the matcher has finished with the pair it took last; its slots are released.
@@ -60,7 +60,7 @@ class FrameStore(wiring.Component):
         self.width, self.height, self.slots, self.addr_bits = width, height, slots, addr_bits
         self.words_per_row, self.slot_shift = slot_geometry(width, height, slots, addr_bits)
         super().__init__({
-            "i": In(pixel_stream(8)), "mem": Out(client_port(addr_bits)),
+            "i": In(pixel_stream(8)), "mem": Out(stream.Signature(SRAMRequest(addr_bits))),
             "pair": Out(stream.Signature(PairLayout(addr_bits))), "pair_done": In(1),
             "stored": Out(32), "skipped": Out(32), "frame": Out(16),
             "frames": Out(32), "frame_errors": Out(32), "dropped": Out(32), "error": Out(1),
@@ -69,14 +69,13 @@ class FrameStore(wiring.Component):
     def elaborate(self, platform):
         m = Module()
         W, H, S = self.width, self.height, self.slots
-        i, req = self.i, self.mem.req
-        m.d.comb += self.mem.resp.ready.eq(1)
+        i, req = self.i, self.mem
 
         in_frame = Signal()
         x, y = Signal(range(W)), Signal(range(H))
         cur = Signal(range(S))                       # slot being written
         row_addr = Signal(self.addr_bits)            # word address of the current row
-        acc = Signal(24)                             # pixels 0..2 of the word being assembled
+        acc = Signal(32)                             # the word being assembled (byte 3 comes last)
 
         # Slot bookkeeping: the taken pair, the offered pair and the last complete frame.
         taken_t, taken_s, taken = Signal(range(S)), Signal(range(S)), Signal()
@@ -124,8 +123,7 @@ class FrameStore(wiring.Component):
                     req.valid.eq(1), req.payload.we.eq(1),
                     req.payload.addr.eq(row + (x >> 2)),
                     # Bytes above `byte` in acc are stale at a row's end: keep only those below it.
-                    req.payload.data.eq((Cat(acc, Const(0, 8)) & ((Const(1, 32) << (byte * 8)) - 1))
-                                        | (px << (byte * 8))),
+                    req.payload.data.eq((acc & ((Const(1, 32) << (byte * 8)) - 1)) | (px << (byte * 8))),
                     req.payload.be.eq(((2 << byte) - 1)[:4]),       # bytes 0..byte
                     final_pending.eq(final),
                 ]

@@ -19,27 +19,39 @@ WAIVED = {
     "PROCASSINIT": "registers get their reset value as a declaration initialiser and a reset branch",
 }
 #: UNUSEDSIGNAL is waived for Amaranth temporaries (``$N``: unused carry bits) and for the named
-#: wires it keeps for debugging (``name`` or ``a.b`` aliases of used logic), never for input ports.
-TEMPORARY = re.compile(r"^\$\d+$")
+#: wires it keeps for debugging (aliases of used logic), never for an input port of its module.
+#: DECLFILENAME is waived for submodules, which Amaranth writes into their top's file as ``<top>.<sub>``.
+
+def _inputs(text):
+    """Input port names of every module in a Verilog file: ``{module: {port, ...}}``."""
+    ports = {}
+    for module, body in re.findall(r"^module\s+\\?(\S+)\s*\(.*?\);(.*?)^endmodule", text, re.M | re.S):
+        ports[module] = set(re.findall(r"^\s*input\s+(?:\[[^\]]*\]\s*)?\\?(\S+?)\s*;", body, re.M))
+    return ports
 
 
 def lint(path, binary, env):
-    ports = set(re.findall(r"^\s*input\s+(?:\[[^\]]*\]\s*)?\\?(\S+?)\s*;", path.read_text(), re.M))
+    inputs = _inputs(path.read_text())
     cmd = [binary, "--lint-only", "-Wall", str(path)]
     out = subprocess.run(cmd, capture_output=True, text=True, env=env).stderr
     problems = []
-    for line in out.splitlines():
-        m = re.match(r"%(Warning)-(\w+): ([^:]+:\d+:\d+): (.*)", line)
+    lines = out.splitlines()
+    for n, line in enumerate(lines):
+        m = re.match(r"%Warning-(\w+): ([^:]+:\d+:\d+): (.*)", line)
         if not m:
             continue
-        kind, tag, where, msg = m.groups()
-        if kind == "Warning" and tag in WAIVED:
+        tag, where, msg = m.groups()
+        if tag in WAIVED:
             continue
-        if kind == "Warning" and tag == "UNUSEDSIGNAL":
+        if tag == "DECLFILENAME" and re.search(rf"MODULE name: '{re.escape(path.stem)}\.", msg):
+            continue                                      # Amaranth names submodules <top>.<sub>
+        if tag == "UNUSEDSIGNAL":
             name = re.search(r"'([^']+)'", msg).group(1)
-            if name not in ports:
+            instance = re.search(r"In instance '([^']+)'", "\n".join(lines[n + 1:n + 3]))
+            module = instance.group(1) if instance else path.stem
+            if name not in inputs.get(module, ()):
                 continue
-        problems.append(f"{where}: {tag or kind}: {msg}")
+        problems.append(f"{where}: {tag}: {msg}")
     fatal = [ln for ln in out.splitlines() if ln.startswith("%Error") and "Exiting due to" not in ln]
     problems += fatal
     return problems
@@ -60,7 +72,7 @@ def main(argv):
         for p in problems:
             print(f"  {p}")
         failed += bool(problems)
-    print(f"lint: waived {', '.join(WAIVED)} and generated unused temporaries (docs/lint.md)")
+    print(f"lint: waived {', '.join(WAIVED)}, generated unused wires and submodule file names (docs/lint.md)")
     return 1 if failed else 0
 
 

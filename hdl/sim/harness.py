@@ -58,7 +58,8 @@ class FrameStoreSystem(wiring.Component):
         m = Module()
         m.submodules.store = store = self.store
         m.submodules.sram = sram = SRAMSystem(self.addr_bits)
-        connect(m, store.mem, sram.a)
+        connect(m, store.mem, sram.a.req)
+        m.d.comb += sram.a.resp.ready.eq(1)          # the store only writes
         connect(m, wiring.flipped(self.b), sram.b)
         connect(m, wiring.flipped(self.i), store.i)
         connect(m, store.pair, wiring.flipped(self.pair))

@@ -1,0 +1,41 @@
+"""The lint (``make lint``) passes a clean core and fails one that ignores an input."""
+
+import os
+
+from amaranth import Module
+from amaranth.lib import wiring
+from amaranth.lib.wiring import In, Out
+
+from hdl.verilog import to_verilog
+from tb import lint, simulators
+
+
+class _Adder(wiring.Component):
+    a: In(8)
+    b: In(8)
+    y: Out(9)
+
+    def __init__(self, use_b):
+        self.use_b = use_b
+        super().__init__()
+
+    def elaborate(self, platform):
+        m = Module()
+        m.d.sync += self.y.eq(self.a + (self.b if self.use_b else 0))
+        return m
+
+
+def _problems(tmp_path, use_b):
+    path = tmp_path / "adder.v"
+    path.write_text(to_verilog(_Adder(use_b), "adder"))
+    sim = simulators.verilator()
+    return lint.lint(path, sim.binary, {**os.environ, **sim.env})
+
+
+def test_lint_passes_a_clean_core(tmp_path):
+    assert _problems(tmp_path, use_b=True) == []
+
+
+def test_lint_fails_an_ignored_input(tmp_path):
+    problems = _problems(tmp_path, use_b=False)
+    assert len(problems) == 1 and "UNUSEDSIGNAL" in problems[0] and "'b'" in problems[0]
