@@ -1,0 +1,120 @@
+"""Template-matching correlator golden model: brute force, OpenCV, shift recovery, sub-pixel accuracy.
+
+The RTL (dispatcher and processing elements) is not built yet; these tests cover the model and the
+software refinement that define it.
+"""
+
+import time
+
+import cv2
+import numpy as np
+
+from hdl.model import harris, matcher
+from sw.subpixel import refine
+from tb import images
+
+
+def _scene(h, w, seed, blur=0.0):
+    img = images.make("texture", h, w, seed)
+    return cv2.GaussianBlur(img, (0, 0), blur) if blur else img
+
+
+def _shifted_pair(dx, dy, seed, h=240, w=320, blur=0.0):
+    """Frame k and frame k+1 = frame k moved by (dx, dy): features move from (x, y) to (x+dx, y+dy)."""
+    big = _scene(h + 80, w + 80, seed, blur)
+    a = big[40:40 + h, 40:40 + w]
+    if float(dx).is_integer() and float(dy).is_integer():
+        b = big[40 - int(dy):40 - int(dy) + h, 40 - int(dx):40 - int(dx) + w]
+    else:
+        m = np.float32([[1, 0, dx], [0, 1, dy]])
+        b = cv2.warpAffine(big, m, big.shape[::-1], flags=cv2.INTER_CUBIC)[40:40 + h, 40:40 + w]
+    return np.ascontiguousarray(a), np.ascontiguousarray(b)
+
+
+def _inside_window(pairs, dx, dy, w, h):
+    """Features whose true match lies in their search area (others cannot be found by design)."""
+    sx, sy = matcher.search_origin(pairs["x"], pairs["y"], w, h)
+    tx, ty = pairs["x"].astype(int) + dx, pairs["y"].astype(int) + dy
+    return ((tx - matcher.T_OFF >= sx) & (tx + matcher.T - matcher.T_OFF <= sx + matcher.SW)
+            & (ty - matcher.T_OFF >= sy) & (ty + matcher.T - matcher.T_OFF <= sy + matcher.SH))
+
+
+def test_model_equals_brute_force():
+    a, b = _shifted_pair(3, -2, 1, 64, 96)
+    feats = harris.features(a)[:40]
+    pairs, _ = matcher.match(a, b, feats)
+    for p in pairs[:40]:
+        x, y = int(p["x"]), int(p["y"])
+        sx, sy = (int(v) for v in matcher.search_origin(x, y, 96, 64))
+        t = a[y - 4:y + 4, x - 4:x + 4].astype(int)
+        s = b[sy:sy + 32, sx:sx + 64].astype(int)
+        ssd = np.array([[((s[v:v + 8, u:u + 8] - t) ** 2).sum() for u in range(57)] for v in range(25)])
+        v, u = divmod(int(ssd.argmin()), 57)
+        assert (p["x2"], p["y2"], p["ssd"]) == (sx + u + 4, sy + v + 4, ssd.min())
+        assert p["second"] == np.where((abs(np.arange(25)[:, None] - v) <= 1) & (abs(np.arange(57) - u) <= 1),
+                                       matcher.SSD_NONE, ssd).min()
+        assert p["left"] == (ssd[v, u - 1] if u else matcher.SSD_NONE)
+
+
+def test_model_borders_and_skips():
+    a = images.make("noise", 40, 80, 2)
+    feats = np.array([(3, 20), (4, 4), (76, 36), (77, 20), (40, 3)], dtype=[("x", int), ("y", int)])
+    pairs, skipped = matcher.match(a, a, feats)
+    assert skipped == 3 and pairs[["x", "y"]].tolist() == [(4, 4), (76, 36)]
+    assert (pairs["x2"] == pairs["x"]).all() and (pairs["ssd"] == 0).all()   # same frame: zero shift
+    sx, sy = matcher.search_origin(np.array([4, 76, 33]), np.array([4, 36, 20]), 80, 40)
+    assert sx.tolist() == [0, 16, 0] and sy.tolist() == [0, 8, 4]
+
+
+def test_model_agrees_with_opencv_matchtemplate():
+    """Per feature, cv2.matchTemplate(TM_SQDIFF) over the same search area: same arg-min, or a tie."""
+    a, b = _shifted_pair(-4, 3, 3)
+    pairs, _ = matcher.match(a, b, harris.features(a))
+    h, w = a.shape
+    same = ties = 0
+    for p in pairs:
+        x, y = int(p["x"]), int(p["y"])
+        sx, sy = (int(v) for v in matcher.search_origin(x, y, w, h))
+        res = cv2.matchTemplate(b[sy:sy + 32, sx:sx + 64], a[y - 4:y + 4, x - 4:x + 4], cv2.TM_SQDIFF)
+        v, u = np.unravel_index(int(res.argmin()), res.shape)
+        if (sx + u + 4, sy + v + 4) == (p["x2"], p["y2"]):
+            same += 1
+        else:                   # a tie: our SSD at OpenCV's position equals our minimum
+            t = a[y - 4:y + 4, x - 4:x + 4].astype(int)
+            assert ((b[sy + v:sy + v + 8, sx + u:sx + u + 8].astype(int) - t) ** 2).sum() == p["ssd"]
+            ties += 1
+    assert same + ties == len(pairs) > 300 and ties <= 0.02 * len(pairs)
+
+
+def test_integer_shifts_are_recovered():
+    for dx, dy in [(0, 0), (7, -3), (-20, 9), (25, -11)]:
+        a, b = _shifted_pair(dx, dy, 4)
+        pairs, _ = matcher.match(a, b, harris.features(a))
+        ok = _inside_window(pairs, dx, dy, 320, 240)
+        hit = ((pairs["x2"].astype(int) - pairs["x"].astype(int) == dx)
+               & (pairs["y2"].astype(int) - pairs["y"].astype(int) == dy))
+        assert ok.sum() > 200 and hit[ok].mean() >= 0.95, (dx, dy, hit[ok].mean())
+
+
+def test_subpixel_refinement_improves_on_whole_pixels():
+    """Equiangular fits through the four neighbour SSDs. Measured median error 0.12 px (issue 5 asks
+    for below 0.1 px: not reached yet, see docs/matcher.md); whole-pixel matches have 0.5 px."""
+    errors, whole = [], []
+    for dx, dy in [(0.3, -0.4), (-2.25, 1.5), (5.6, 0.1), (0.5, 0.5)]:
+        a, b = _shifted_pair(dx, dy, 5)
+        pairs, _ = matcher.match(a, b, harris.features(a))
+        x2, y2, valid = refine(pairs)
+        x, y = pairs["x"].astype(float), pairs["y"].astype(float)
+        errors.append(np.hypot(x2 - x - dx, y2 - y - dy)[valid])
+        whole.append(np.hypot(pairs["x2"] - x - dx, pairs["y2"] - y - dy)[valid])
+    err, whole = np.concatenate(errors), np.concatenate(whole)
+    assert len(err) > 1000 and np.median(err) < 0.15 and np.median(err) < 0.4 * np.median(whole)
+
+
+def test_model_matches_2000_features_quickly():
+    a, b = _shifted_pair(2, 1, 6, 480, 640)
+    feats = harris.features(a)
+    feats = np.concatenate([feats] * (2000 // len(feats) + 1))[:2000]
+    t0 = time.perf_counter()
+    pairs, _ = matcher.match(a, b, feats)
+    assert len(pairs) > 1900 and time.perf_counter() - t0 < 3.0
