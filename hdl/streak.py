@@ -20,12 +20,13 @@ class StreakLayout(data.StructLayout):
 
 class _EventLayout(data.StructLayout):
     """Everything that ended at one input pixel at column ``x``: runs whose last pixel is
-    ``x − 1`` (``prev``) and, at the end of a line, runs whose last pixel is ``x`` (``here``),
-    with the first column of each class's run."""
+    ``x − 1`` (``prev``) and, at the end of a line, runs whose last pixel is ``x`` (``here``).
+    ``firsts`` are the first columns of the runs open before this pixel, ``cont`` says which
+    classes had one; a ``here`` run without one started at ``x``."""
 
     def __init__(self, xw, yw):
         super().__init__({"row": yw, "x": xw, "prev": MAX_CLASSES, "here": MAX_CLASSES,
-                          "firsts": data.ArrayLayout(xw, MAX_CLASSES)})
+                          "cont": MAX_CLASSES, "firsts": data.ArrayLayout(xw, MAX_CLASSES)})
 
 
 class _Queue:
@@ -148,18 +149,17 @@ def find_streaks(m, i, o, status, width, height, depth):
     last_px = wire("last_px", good & (Mux(start, 0, k) == W * H - 1))
 
     pm = wire("pm", Mux(col == 0, 0, prev))                 # no run continues into column 0
-    event = data.View(layout, Signal(layout))
-    m.d.comb += [
-        event.row.eq(row), event.x.eq(col),
-        event.prev.eq(pm & ~mask), event.here.eq(Mux(px.eol, mask, 0)),
-    ]
-    for c in range(C):
-        m.d.comb += event.firsts[c].eq(Mux(pm[c], first[c], col))
-    ends = wire("ends", Cat(event.prev, event.here))
+    ended_prev = wire("ended_prev", pm & ~mask)
+    ended_here = wire("ended_here", Mux(px.eol, mask, 0))
+    ends = wire("ends", Cat(ended_prev, ended_here))
+    # One Cat in field order, not field-by-field assignments into a view: the fields change at
+    # different rates, and a wide net assembled from parts is slow in event-driven simulators.
+    event = Cat(row, col, ended_prev, ended_here, pm, first)
+    assert len(event) == layout.size and list(layout)[-1][0] == "firsts"
     n_ends = wire("n_ends", _popcount(ends))
     push = wire("push", good & (ends != 0))
     # Gated so that the wide queue word only changes when it is written (simulation speed).
-    m.d.comb += [fifo.w_data.eq(Mux(push, event.as_value(), 0)), fifo.w_en.eq(push),
+    m.d.comb += [fifo.w_data.eq(Mux(push, event, 0)), fifo.w_en.eq(push),
                  i.ready.eq(1), status.error.eq(error)]
     queued = wire("queued", Mux(push & fifo.w_rdy, n_ends, 0))
 
@@ -208,7 +208,7 @@ def find_streaks(m, i, o, status, width, height, depth):
         with m.If(busy):
             m.d.sync += [
                 o.payload.cls.eq(cls), o.payload.row.eq(held.row),
-                o.payload.first.eq(held.firsts[cls]),
+                o.payload.first.eq(Mux(held.cont.bit_select(cls, 1), held.firsts[cls], held.x)),
                 o.payload.last.eq(Mux(j < C, held.x - 1, held.x)),
                 rem.eq(rem & ~(Const(1, 2 * C) << j)),
             ]

@@ -46,7 +46,7 @@ async def _run(dut):
     from hdl.model.pixel import split_frames
     from hdl.pixel import PixelLayout, RGBLayout
     from tb.coretb import config
-    from tb.payload import pack
+    from tb.test_rgb2gray import payload_words
     from tb.test_streak import check_records
 
     cfg = config()
@@ -62,8 +62,7 @@ async def _run(dut):
     w, h = cfg["size"]
     data, sof, eol = (np.concatenate(x) for x in zip(*(
         (f.reshape(-1, 3), np.arange(w * h) == 0, np.arange(w * h) % w == w - 1) for f in frames)))
-    words = pack(PixelLayout(RGBLayout()), data__r=data[:, 0], data__g=data[:, 1], data__b=data[:, 2],
-                 sof=sof, eol=eol)
+    words = payload_words(PixelLayout(RGBLayout()), data, sof, eol)
     dut.thresholds.value = threshold_word(table)
     dut.enable.value = int(enable)
     if seg:

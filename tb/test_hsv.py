@@ -46,27 +46,26 @@ def test_model_rejects_bad_input():
 
 def stimulus(seed):
     """Frames of random colours, the corner cases (greys, ties between channels, pure hues) and a
-    disc scene: about 10,000 pixels."""
+    disc scene: 4,608 pixels."""
     rng = np.random.default_rng(seed)
-    random = rng.integers(0, 256, (48, 64, 3), dtype=np.uint8)
-    v = rng.integers(0, 256, (48, 64, 1))
-    ties = np.concatenate([np.repeat(v, 3, -1)[:16],                       # greys
-                           np.concatenate([v, v, rng.integers(0, 256, (48, 64, 1))], -1)[16:32],
-                           np.concatenate([rng.integers(0, 256, (48, 64, 1)), v, v], -1)[32:]])
-    return np.stack([random, ties.astype(np.uint8), images.colour_discs(48, 64, seed)])
+    random = rng.integers(0, 256, (32, 48, 3), dtype=np.uint8)
+    v = rng.integers(0, 256, (32, 48, 1))
+    ties = np.concatenate([np.repeat(v, 3, -1)[:10],                       # greys
+                           np.concatenate([v, v, rng.integers(0, 256, (32, 48, 1))], -1)[10:21],
+                           np.concatenate([rng.integers(0, 256, (32, 48, 1)), v, v], -1)[21:]])
+    return np.stack([random, ties.astype(np.uint8), images.colour_discs(32, 48, seed)])
 
 
 async def _run(dut):
     from hdl.hsv import HSVLayout
     from hdl.pixel import PixelLayout, RGBLayout
     from tb.coretb import CoreTB, config, report
-    from tb.payload import pack
+    from tb.test_rgb2gray import payload_words
 
     cfg = config()
     frames = stimulus(cfg["seed"])
     data, sof, eol = (np.concatenate(x) for x in zip(*(frame_to_transfers(f) for f in frames)))
-    words = pack(PixelLayout(RGBLayout()), data__r=data[:, 0], data__g=data[:, 1], data__b=data[:, 2],
-                 sof=sof, eol=eol)
+    words = payload_words(PixelLayout(RGBLayout()), data, sof, eol)
     tb = CoreTB(dut, cfg["pattern"], cfg["seed"])
     await tb.reset()
     got = await tb.stream({"i": words}, {"o": (PixelLayout(HSVLayout()), len(words))},

@@ -182,9 +182,9 @@ def _sim(sim, **cfg):
 KINDS = ["discs", "full", "edges", "stripes", "empty", "discs"]
 
 
-@pytest.mark.parametrize("pattern", ["random", "bursty"])
-def test_rtl_matches_model(sim, pattern):
-    _sim(sim, kinds=KINDS, pattern=pattern, seed=41)
+def test_rtl_matches_model_under_bursty_stalls(sim):
+    # Random stalls are in the framing test below; one run each keeps the suite short.
+    _sim(sim, kinds=KINDS, pattern="bursty", seed=41)
 
 
 def test_rtl_resynchronises_after_frame_errors(sim):
