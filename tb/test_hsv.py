@@ -52,7 +52,8 @@ def stimulus(seed):
     v = rng.integers(0, 256, (32, 48, 1))
     ties = np.concatenate([np.repeat(v, 3, -1)[:10],                       # greys
                            np.concatenate([v, v, rng.integers(0, 256, (32, 48, 1))], -1)[10:21],
-                           np.concatenate([rng.integers(0, 256, (32, 48, 1)), v, v], -1)[21:]])
+                           np.concatenate([v, rng.integers(0, 256, (32, 48, 1)), v], -1)[21:27],
+                           np.concatenate([rng.integers(0, 256, (32, 48, 1)), v, v], -1)[27:]])
     return np.stack([random, ties.astype(np.uint8), images.colour_discs(32, 48, seed)])
 
 
