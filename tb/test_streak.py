@@ -138,10 +138,13 @@ async def check_records(dut, cfg, words, framing):
         last_pixel = frame * w * h + got["row"] * w + got["last"]
         cycles = tb.transfer_cycles
         lat = np.asarray(cycles["o"]) - np.asarray(cycles["i"])[last_pixel]
+        inner = got["last"] != w - 1
         report(tb, pixels=len(per_frame) * w * h, records=len(expected),
                records_per_frame=len(expected) / len(per_frame),
                record_latency_min=int(lat.min()) if len(lat) else None,
                record_latency_max=int(lat.max()) if len(lat) else None,
+               # Runs that end inside their row wait for the next pixel to show the end.
+               record_latency_inner_min=int(lat[inner].min()) if inner.any() else None,
                input_cycles=int(cycles["i"][-1] - cycles["i"][0] + 1))
     return tb
 

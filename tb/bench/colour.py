@@ -10,6 +10,7 @@ FIGURES = {
     "colour.pipeline.latency_cycles": "RGB->streaks: last pixel of a run in to its record out, cycles (min)",
     "colour.pipeline.latency_max_cycles": "RGB->streaks: the same, worst record of the frame (queued)",
     "colour.streak.latency_cycles": "streak finder alone: last mask pixel of a run to its record (min)",
+    "colour.streak.latency_inner_cycles": "streak finder alone: the same, run ending inside its row (min)",
     "colour.streak.latency_max_cycles": "streak finder alone: the same, worst record (40x24 test frames)",
     "colour.records_per_frame": "records of the 640x480 disc test scene, eight classes",
 }
@@ -29,6 +30,7 @@ def run():
         "colour.pipeline.latency_cycles": pipe["record_latency_min"],
         "colour.pipeline.latency_max_cycles": pipe["record_latency_max"],
         "colour.streak.latency_cycles": streak["record_latency_min"],
+        "colour.streak.latency_inner_cycles": streak["record_latency_inner_min"],
         "colour.streak.latency_max_cycles": streak["record_latency_max"],
         "colour.records_per_frame": pipe["records_per_frame"],
     }
