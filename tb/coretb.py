@@ -51,22 +51,24 @@ class CoreTB:
         self.dut.rst.value = 0
         await RisingEdge(self.dut.clk)
 
-    def _pause(self, salt, cycles):
-        return streams.pauses(self.pattern, cycles, self.seed * 7919 + salt)
+    def _pause(self, salt, cycles, pattern=None):
+        return streams.pauses(pattern or self.pattern, cycles, self.seed * 7919 + salt)
 
-    async def stream(self, inputs, outputs, timeout, settle=32, limit=None):
+    async def stream(self, inputs, outputs, timeout, settle=32, limit=None, patterns=None):
         """Drive ``inputs`` and collect ``outputs``; returns ``{name: unpacked fields}``.
 
         ``inputs`` maps port name → list of packed words; ``outputs`` maps port name →
         ``(layout, expect)`` with ``expect`` as for :class:`tb.streams.Sink`, or None: whatever
         arrives until ``settle`` cycles after the inputs are drained (e.g. records of a core that
         may drop some on overflow). Every stream gets a pause pattern of its own. With ``limit``
-        the run stops after that many cycles and the output counts are not checked.
+        the run stops after that many cycles and the output counts are not checked. ``patterns``
+        overrides the pause pattern of named streams.
         """
+        patterns = patterns or {}
         period = 4093
-        sources = [streams.Source(self.dut, name, words, self._pause(j, period))
+        sources = [streams.Source(self.dut, name, words, self._pause(j, period, patterns.get(name)))
                    for j, (name, words) in enumerate(inputs.items())]
-        sinks = [streams.Sink(self.dut, name, self._pause(100 + j, period), count or 0)
+        sinks = [streams.Sink(self.dut, name, self._pause(100 + j, period, patterns.get(name)), count or 0)
                  for j, (name, (_layout, count)) in enumerate(outputs.items())]
         await streams.run(self.dut.clk, sources, sinks, timeout, settle, limit)
         for source in sources:                  # leave the inputs idle, also after a cut-off run

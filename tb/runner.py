@@ -67,6 +67,11 @@ def _tail(path):
     return "\n".join(path.read_text(errors="replace").splitlines()[-LOG_TAIL:]) if path.exists() else ""
 
 
+def _have_header(name):
+    dirs = [*os.environ.get("CPATH", "").split(os.pathsep), "/usr/include", "/usr/local/include"]
+    return any(d and (pathlib.Path(d) / name).exists() for d in dirs)
+
+
 def _factory(spec):
     module, _, attr = spec.partition(":")
     return getattr(importlib.import_module(module), attr)
@@ -86,6 +91,9 @@ def run(sim_name, core, factory, params, test_module, env=None, seed=None, extra
     sim = simulators.get(sim_name)
     waves = os.environ.get("HV_WAVES", "0") not in ("", "0")
     seed = int(os.environ.get("HV_SEED", seed if seed is not None else random.randrange(1 << 31)))
+    if waves and sim.name == "verilator" and not _have_header("lz4.h"):
+        raise simulators.SimulatorMissing(
+            "WAVES=1 under Verilator writes FST, which needs the LZ4 headers: apt install liblz4-dev")
     src = verilog(core, _factory(factory), params)
     build_dir = BUILD / "sim" / sim.name / (src.stem + ("-waves" if waves else ""))
     saved = {k: os.environ.get(k) for k in sim.env}

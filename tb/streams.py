@@ -18,6 +18,7 @@ PATTERNS = {
     "random": (0.3, 1),
     "bursty": (0.3, 40),
     "heavy": (0.7, 4),
+    "starved": (0.95, 400),        # a consumer that hardly reads: for overflow tests
 }
 
 

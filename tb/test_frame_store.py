@@ -1,5 +1,6 @@
 """Frame store: frames through the SRAM controller into rotating slots, read back by a mock matcher."""
 
+import cocotb
 import numpy as np
 import pytest
 
@@ -74,7 +75,6 @@ async def _matcher(dut, tb, cfg, framing, w, h, taken, stop):
 
 
 async def _run(dut):
-    import cocotb
     from cocotb.triggers import ClockCycles
 
     from hdl.pixel import PixelLayout
@@ -121,12 +121,7 @@ async def _run(dut):
         compare_values("slots read back", 8, len(stop["slots"]))
 
 
-try:
-    import cocotb
-
-    run_frame_store = cocotb.test()(_run)
-except ImportError:  # pragma: no cover
-    pass
+run_frame_store = cocotb.test()(_run)
 
 
 def _sim(sim, size, **cfg):

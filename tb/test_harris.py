@@ -2,6 +2,7 @@
 
 import json
 
+import cocotb
 import cv2
 import numpy as np
 import pytest
@@ -99,7 +100,8 @@ async def _run(dut):
         {"i": words},
         {"response": (PixelLayout(13), nf * w * h),
          "features": (FeatureRecord(), (lambda word: word >> 32, nf) if overflow else n_feat + nf)},
-        timeout=12 * (len(words) + nf * 3 * (w + 4)) + 5000)
+        timeout=40 * (len(words) + nf * 3 * (w + 4)) + 5000,
+        patterns={"features": "starved"} if overflow else None)
     resp = got["response"]["data"].reshape(nf, h, w)
     if cfg.get("corrupt"):
         resp[0, h // 2, w // 2] += 1
@@ -138,12 +140,7 @@ async def _run(dut):
                 {"x": int(x), "y": int(y), "strength": int(s)} for x, y, s, e in words if not e]}, fh)
 
 
-try:
-    import cocotb
-
-    run_harris = cocotb.test()(_run)
-except ImportError:  # pragma: no cover
-    pass
+run_harris = cocotb.test()(_run)
 
 
 def _sim(sim, size, nms=True, fifo_depth=4096, threshold=1, **cfg):
@@ -168,7 +165,7 @@ def test_rtl_resynchronises_after_frame_errors(sim):
 
 
 def test_rtl_feature_overflow_is_counted(sim):
-    _sim(sim, [40, 24], fifo_depth=16, kinds=["noise", "noise", "texture"], pattern="heavy",
+    _sim(sim, [40, 24], fifo_depth=16, kinds=["noise", "noise", "texture"], pattern="random",
          overflow=True, seed=24)
 
 

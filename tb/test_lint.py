@@ -39,3 +39,9 @@ def test_lint_passes_a_clean_core(tmp_path):
 def test_lint_fails_an_ignored_input(tmp_path):
     problems = _problems(tmp_path, use_b=False)
     assert len(problems) == 1 and "UNUSEDSIGNAL" in problems[0] and "'b'" in problems[0]
+
+
+def test_verilog_is_reproducible():
+    from hdl.cores import CORES
+
+    assert to_verilog(CORES["window3"](), "window3") == to_verilog(CORES["window3"](), "window3")

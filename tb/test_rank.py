@@ -1,5 +1,6 @@
 """Rank transform: model vs a direct per-pixel count, RTL vs model on both simulators."""
 
+import cocotb
 import numpy as np
 import pytest
 
@@ -56,12 +57,7 @@ async def _run(dut):
     report(tb, pixels=nf * w * h)
 
 
-try:
-    import cocotb
-
-    run_rank = cocotb.test()(_run)
-except ImportError:  # pragma: no cover
-    pass
+run_rank = cocotb.test()(_run)
 
 
 def _sim(sim, size, **cfg):

@@ -1,5 +1,6 @@
 """RGB → grayscale: golden model vs OpenCV, and RTL vs golden model under stalls on both simulators."""
 
+import cocotb
 import cv2
 import numpy as np
 import pytest
@@ -64,12 +65,7 @@ def payload_words(layout, rgb, sof, eol):
     return pack(layout, data__r=rgb[:, 0], data__g=rgb[:, 1], data__b=rgb[:, 2], sof=sof, eol=eol)
 
 
-try:
-    import cocotb
-
-    run_frames = cocotb.test()(_run)
-except ImportError:  # pragma: no cover - cocotb is a test dependency
-    pass
+run_frames = cocotb.test()(_run)
 
 
 def _sim(sim, **cfg):
@@ -79,6 +75,11 @@ def _sim(sim, **cfg):
 @pytest.mark.parametrize("pattern", ["none", "random", "bursty"])
 def test_rtl_matches_model(sim, pattern):
     _sim(sim, size=[24, 37], kinds=KINDS, pattern=pattern, seed=11)
+
+
+def test_scoreboard_catches_corrupted_pixel(sim):
+    with pytest.raises(AssertionError, match="failed"):
+        _sim(sim, size=[24, 37], kinds=["texture"], pattern="none", seed=12, corrupt=5)
 
 
 def test_rtl_full_vga_frame(sim):

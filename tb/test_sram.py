@@ -1,5 +1,6 @@
 """SRAM controller with the SRAM model: scoreboarded random traffic on both ports, reset recovery."""
 
+import cocotb
 import numpy as np
 import pytest
 
@@ -73,12 +74,7 @@ async def _run(dut):
            **{f"{p}_read_latency_{s}": float(getattr(np, s)(lat[p])) for p in "ab" for s in ("mean", "max")})
 
 
-try:
-    import cocotb
-
-    run_sram = cocotb.test()(_run)
-except ImportError:  # pragma: no cover
-    pass
+run_sram = cocotb.test()(_run)
 
 
 def _sim(sim, **cfg):

@@ -1,5 +1,6 @@
 """N×N window generator: RTL vs golden model under stalls, frame errors and resynchronisation."""
 
+import cocotb
 import numpy as np
 import pytest
 
@@ -45,12 +46,7 @@ async def _run(dut):
     report(tb, pixels=len(exp) * w * h)
 
 
-try:
-    import cocotb
-
-    run_windows = cocotb.test()(_run)
-except ImportError:  # pragma: no cover
-    pass
+run_windows = cocotb.test()(_run)
 
 
 def _sim(sim, n, size, **cfg):
