@@ -147,6 +147,7 @@ def estimate_similarity(
     confidence=0.995,
     refine=True,
     min_inliers=3,
+    min_ratio=0.1,
     seed=0,
     batch=64,
 ):
@@ -175,16 +176,21 @@ def estimate_similarity(
     min_inliers : int
         Consensus needed for a valid result when more than two correspondences are given (the two
         sample points always agree with their own hypothesis).
+    min_ratio : float
+        Consensus needed as a fraction of the distinct correspondences: chance agreement of
+        unrelated points with some hypothesis reaches a handful of votes, never a tenth of them.
     seed : int or numpy.random.Generator
         Seed of the hypothesis sampling; equal seeds give equal results.
     batch : int
-        Hypotheses scored together (speed only; results depend on it only through early stopping).
+        Hypotheses scored together (speed only; results depend on it only through early stopping);
+        capped so that a batch scores at most about a million point transfers.
 
     Returns
     -------
     SimilarityResult
         Invalid, with its reason, for fewer than two correspondences, non-finite coordinates,
         coincident points (fewer than two distinct points on either side) or no consensus.
+        Repeated correspondences are counted once: copies of one match do not make a consensus.
 
     Raises
     ------
@@ -201,6 +207,11 @@ def estimate_similarity(
         raise ValueError(f"iterations must be a positive integer, got {iterations}")
     if not 0 < confidence < 1:
         raise ValueError(f"confidence must be in (0, 1), got {confidence}")
+    if int(batch) != batch or batch < 1:
+        raise ValueError(f"batch must be a positive integer, got {batch}")
+    if not 0 <= min_ratio <= 1:
+        raise ValueError(f"min_ratio must be in [0, 1], got {min_ratio}")
+    given = n
     if n < 2:
         return _invalid("fewer than two correspondences", n)
     if not (np.all(np.isfinite(src_z)) and np.all(np.isfinite(dst_z))):
@@ -209,6 +220,20 @@ def estimate_similarity(
         np.ptp(dst_z.real) + np.ptp(dst_z.imag) <= COINCIDENT_PX
     ):
         return _invalid("coincident points: fewer than two distinct points", n)
+
+    # Vote over distinct correspondences; `back` maps them onto the rows as given.
+    pairs = np.stack([src_z, dst_z], axis=1)
+    _, first, back = np.unique(pairs, axis=0, return_index=True, return_inverse=True)
+    order = np.sort(first)
+    rank = np.empty(len(first), int)
+    rank[np.argsort(first)] = np.arange(len(first))
+    back = rank[back.ravel()]
+    src_z, dst_z = src_z[order], dst_z[order]
+    n = len(src_z)
+    if n < 2:
+        return _invalid("fewer than two distinct correspondences", given)
+    need = min(n, max(min_inliers, int(np.ceil(min_ratio * n))))
+    batch = min(int(batch), max(1, (1 << 20) // n))
 
     rng = np.random.default_rng(seed)
     thr2 = float(threshold) ** 2
@@ -219,7 +244,8 @@ def estimate_similarity(
         j = (i + rng.integers(1, n, m)) % n  # j != i
         drawn += m
         a, b = two_point_similarity(src_z[i], src_z[j], dst_z[i], dst_z[j])
-        ok = np.isfinite(a) & (np.abs(a) > COINCIDENT_PX)
+        # Samples closer together than the threshold define no usable rotation or scale.
+        ok = np.isfinite(a) & (np.abs(a) > COINCIDENT_PX) & (np.abs(src_z[j] - src_z[i]) > threshold)
         if not ok.any():
             continue
         a, b = a[ok], b[ok]
@@ -231,9 +257,10 @@ def estimate_similarity(
             if adaptive:
                 budget = int(min(iterations, max(drawn, required_iterations(best_votes / n, confidence))))
     if best_ab is None:
-        return _invalid("degenerate samples: no two correspondences define a similarity", n, drawn)
-    if best_votes < min(min_inliers, n):
-        return _invalid(f"no consensus: best hypothesis has {best_votes} of {n} votes", n, drawn)
+        return _invalid("degenerate samples: no two correspondences define a similarity", given, drawn)
+    if best_votes < need:
+        return _invalid(f"no consensus: best hypothesis has {best_votes} of {n} votes, {need} needed",
+                        given, drawn)
 
     a, b = best_ab
     inliers = _inliers(a, b, src_z, dst_z, thr2)
@@ -242,12 +269,12 @@ def estimate_similarity(
         if not np.isfinite(a2) or abs(a2) <= COINCIDENT_PX:
             break
         new = _inliers(a2, b2, src_z, dst_z, thr2)
-        if new.sum() < max(2, min(min_inliers, n)):
+        if new.sum() < max(2, need):
             break
         a, b, inliers = a2, b2, new
     err = a * src_z[inliers] + b - dst_z[inliers]
     rms = float(np.sqrt(np.mean(np.abs(err) ** 2)))
-    return SimilarityResult(True, "ok", Similarity.from_complex(a, b), inliers, n, rms, drawn)
+    return SimilarityResult(True, "ok", Similarity.from_complex(a, b), inliers[back], given, rms, drawn)
 
 
 def _inliers(a, b, src_z, dst_z, thr2):

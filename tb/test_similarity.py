@@ -113,8 +113,10 @@ def test_refinement_beats_two_point_hypothesis():
         ([[1, 2], [3, np.inf]], [[1, 2], [3, 4]], "non-finite"),
         ([[5, 5]] * 10, [[1, 2]] * 10, "coincident"),
         ([[0, 0], [10, 0], [20, 0]], [[4, 4]] * 3, "coincident"),
-        # Every draw of three hits two of the 1000 duplicates: no hypothesis is defined.
-        ([[1, 1]] * 1000 + [[9, 9]], [[2, 2]] * 1000 + [[7, 3]], "degenerate samples"),
+        # Distinct points, but every pair closer than the 3 px threshold: no usable hypothesis.
+        ([[0, 0], [0.5, 0], [0, 0.5]], [[1, 1], [2, 1], [1, 2]], "degenerate samples"),
+        # A thousand copies of one match and one other: two distinct correspondences, too close.
+        ([[1, 1]] * 1000 + [[2, 2]], [[2, 2]] * 1000 + [[3, 3]], "degenerate samples"),
     ],
 )
 def test_degenerate_inputs_are_invalid_with_reason(src, dst, reason):
@@ -163,3 +165,31 @@ def test_least_squares_closed_form_matches_opencv_lmeds_free_fit():
     m, _ = cv2.estimateAffinePartial2D(src, dst, method=cv2.LMEDS)  # refined on all points
     assert corner_error(Similarity.from_complex(a, b), truth) < 0.5
     np.testing.assert_allclose(Similarity.from_complex(a, b).matrix(), m, atol=2e-3, rtol=1e-3)
+
+
+@pytest.mark.parametrize("n", [50, 300, 2636])
+def test_pure_noise_is_no_consensus_at_the_default_threshold(n):
+    rng = np.random.default_rng(n)
+    r = estimate_similarity(rng.uniform(0, 640, (n, 2)), rng.uniform(0, 480, (n, 2)))
+    assert not r.valid and "no consensus" in r.reason
+
+
+def test_a_reflection_is_no_similarity():
+    rng = np.random.default_rng(7)
+    src = rng.uniform(0, 640, (100, 2))
+    dst = src * [-1, 1] + [640, 0]
+    assert not estimate_similarity(src, dst).valid
+
+
+def test_copies_of_one_match_are_one_vote():
+    rng = np.random.default_rng(8)
+    noise = rng.uniform(0, 640, (20, 2)), rng.uniform(0, 640, (20, 2))
+    src = np.concatenate([np.tile([[100.0, 100.0]], (100, 1)), noise[0]])
+    dst = np.concatenate([np.tile([[150.0, 90.0]], (100, 1)), noise[1]])
+    r = estimate_similarity(src, dst)
+    assert not r.valid and r.matches == 120
+
+
+def test_bad_batch_is_a_value_error():
+    with pytest.raises(ValueError, match="batch"):
+        estimate_similarity([[0, 0], [1, 1]], [[0, 0], [1, 1]], batch=0)
