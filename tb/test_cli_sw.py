@@ -147,7 +147,7 @@ def test_calibrate_large_photo(capsys, tmp_path):
     assert res["residual_after_px"] < res["residual_before_px"] / 5
 
 
-@pytest.mark.parametrize("board,message", [("9-6", "COLSxROWS"), ("1x6", "COLSxROWS")])
+@pytest.mark.parametrize("board,message", [("9-6", "COLSxROWS"), ("1x6", "COLSxROWS"), ("2x6", ">= 3")])
 def test_calibrate_bad_board(capsys, board_images, board, message):
     code, _, err = run(capsys, "calibrate", board_images[0][0], "--board", board)
     assert code == 2 and message in err

@@ -22,8 +22,8 @@ def add_arguments(parser):
 def parse_board(text):
     """``(cols, rows)`` of a ``COLSxROWS`` string."""
     m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text)
-    if not m or min(int(m[1]), int(m[2])) < 2:
-        raise CommandError(f"--board must be COLSxROWS inner corners, both >= 2, got {text!r}")
+    if not m or min(int(m[1]), int(m[2])) < 3:        # OpenCV's corner finders need 3 or more
+        raise CommandError(f"--board must be COLSxROWS inner corners, both >= 3, got {text!r}")
     return int(m[1]), int(m[2])
 
 
@@ -48,7 +48,10 @@ def run(args):
             skipped.append(path)
     if not views:
         raise CommandError(f"no {board[0]}x{board[1]} checkerboard found in any image")
-    cal = calibrate(views, board, size)
+    try:
+        cal = calibrate(views, board, size)
+    except ValueError as exc:
+        raise CommandError(f"calibration failed: {exc}") from None
     result = {
         **cal.model.to_dict(),
         "board": list(board),
