@@ -31,8 +31,8 @@ class Calibration:
     ----------
     model : RadialModel
     residual_before_px, residual_after_px : float
-        RMS distance in pixels of the corners from their best-fitting ideal grids, without and with
-        the correction.
+        RMS distance in pixels, in the image as taken, of the corners from their best-fitting ideal
+        grids seen through the lens: without the correction, and with it.
     corners : int
         Corners used.
     """
@@ -71,6 +71,8 @@ def find_corners(image, board):
     if factor < 1.0:
         small = cv2.resize(gray, None, fx=factor, fy=factor, interpolation=cv2.INTER_AREA)
     size = tuple(int(v) for v in board)
+    if min(gray.shape) < 8 or min(size) < 3:
+        raise BoardNotFound(f"no {size[0]}x{size[1]} checkerboard found (image or board too small)")
     found, corners = cv2.findChessboardCornersSB(small, size, flags=cv2.CALIB_CB_NORMALIZE_IMAGE)
     if not found:
         flags = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
@@ -103,8 +105,11 @@ def _grid_residuals(model, views, grid):
         if h is None:
             return None
         proj = cv2.perspectiveTransform(grid.reshape(-1, 1, 2), h).reshape(-1, 2)
-        res.append((und - proj).ravel())
-    return np.concatenate(res)
+        # Measured in the image as taken: in corrected coordinates the edges are magnified, which
+        # would bias the fit towards weaker correction and mix two pixel scales in the report.
+        res.append((model.distort(proj) - corners).ravel())
+    res = np.concatenate(res)
+    return res if np.all(np.isfinite(res)) else None
 
 
 def _rms(res):

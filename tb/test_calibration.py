@@ -28,6 +28,13 @@ def test_recovers_known_coefficients_from_exact_corners(alpha):
     assert cal.residual_after_px < 1e-3 < cal.residual_before_px
 
 
+def test_noisy_fit_is_unbiased():
+    """Residuals are taken in the image as taken; in corrected coordinates the magnified edges pulled
+    α1 about 3 % low (found in review). Mean of 20 fits with 0.5 px corner noise."""
+    fits = [calibrate(synthetic_views(TRUE, 0.5, seed), BOARD, SIZE).model.alpha[0] for seed in range(20)]
+    assert np.mean(fits) == pytest.approx(3e-4, rel=0.025)
+
+
 def test_noisy_corners():
     cal = calibrate(synthetic_views(TRUE, 0.2), BOARD, SIZE)
     assert cal.model.alpha[0] == pytest.approx(3e-4, rel=0.05)
