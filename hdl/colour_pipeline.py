@@ -46,7 +46,7 @@ class ColourPipeline(wiring.Component):
         })
 
     def elaborate(self, platform):
-        # The stages are added to one module (not submodules) so the Verilog stays one module.
+        # The stages are added to this module (functions, not submodules): they share only streams.
         m = Module()
         hsv = pixel_stream(HSVLayout()).create()
         mask = pixel_stream(8).create()

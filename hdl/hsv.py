@@ -46,7 +46,7 @@ class RGBToHSV(wiring.Component):
 def rgb_to_hsv(m, i, o):
     """Add the :class:`RGBToHSV` pipeline from stream ``i`` to stream ``o`` to module ``m``.
 
-    A function rather than a submodule so that composite cores stay one flat Verilog module.
+    A function rather than a submodule so that the colour pipeline holds its stages in one module.
     """
     m.submodules.sat_rom = sat_rom = Memory(shape=20, depth=256, init=[int(x) for x in SAT_TABLE])
     m.submodules.hue_rom = hue_rom = Memory(shape=18, depth=256, init=[int(x) for x in HUE_TABLE])

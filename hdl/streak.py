@@ -2,7 +2,7 @@
 
 from amaranth import Cat, Const, Module, Mux, Signal, Value
 from amaranth.lib import data, stream, wiring
-from amaranth.lib.memory import Memory
+from amaranth.lib.fifo import SyncFIFOBuffered
 from amaranth.lib.wiring import In, Out
 from amaranth.utils import ceil_log2
 
@@ -27,34 +27,6 @@ class _EventLayout(data.StructLayout):
     def __init__(self, xw, yw):
         super().__init__({"row": yw, "x": xw, "prev": MAX_CLASSES, "here": MAX_CLASSES,
                           "cont": MAX_CLASSES, "firsts": data.ArrayLayout(xw, MAX_CLASSES)})
-
-
-class _Queue:
-    """A first-word-fall-through FIFO of ``depth`` words built into module ``m``.
-
-    ``lib.fifo`` queues are submodules, which Amaranth emits as separate Verilog modules; built
-    in place, the core stays one module (one module per generated file, ``docs/lint.md``).
-    The read port is asynchronous (distributed RAM at these depths), so ``r_data`` is the head.
-    Signals as ``lib.fifo``: ``w_data``, ``w_en``, ``w_rdy``, ``r_data``, ``r_en``, ``r_rdy``.
-    """
-
-    def __init__(self, m, width, depth):
-        m.submodules.queue = mem = Memory(shape=width, depth=depth, init=[])
-        wr, rd = mem.write_port(), mem.read_port(domain="comb")
-        wp, rp = Signal(range(depth)), Signal(range(depth))
-        level = Signal(range(depth + 1))
-        self.w_data, self.w_en, self.w_rdy = Signal(width), Signal(), Signal()
-        self.r_data, self.r_en, self.r_rdy = Signal(width), Signal(), Signal()
-        write = self.w_en & self.w_rdy
-        read = self.r_en & self.r_rdy
-        m.d.comb += [self.w_rdy.eq(level != depth), self.r_rdy.eq(level != 0),
-                     wr.addr.eq(wp), wr.data.eq(self.w_data), wr.en.eq(write),
-                     rd.addr.eq(rp), self.r_data.eq(rd.data)]
-        with m.If(write):
-            m.d.sync += wp.eq(Mux(wp == depth - 1, 0, wp + 1))
-        with m.If(read):
-            m.d.sync += rp.eq(Mux(rp == depth - 1, 0, rp + 1))
-        m.d.sync += level.eq(level + write - read)
 
 
 def _popcount(value):
@@ -118,7 +90,7 @@ def find_streaks(m, i, o, status, width, height, depth):
     W, H, C = width, height, MAX_CLASSES
     xw, yw = check_geometry(width, height)
     layout = _EventLayout(xw, yw)
-    fifo = _Queue(m, layout.size, depth)
+    m.submodules.fifo = fifo = SyncFIFOBuffered(width=layout.size, depth=depth)
 
     # --- framing and run tracking ------------------------------------------------------------
     in_frame, dropping, error = Signal(), Signal(), Signal()
