@@ -11,8 +11,11 @@ class OutlierGate:
 
     A location is an outlier when, in x or in y, it is farther from the mean of the window than
     ``max(n_sigma · std, min_band)``. The lower limit keeps the band from collapsing when the
-    platform hardly moves (§V.C). The window holds the measured locations, outliers included, so
-    that a location confirmed by enough frames widens the band and is accepted (§VI.E).
+    platform hardly moves (§V.C). An outlier enters the window clipped to the band's edge: the band
+    still follows a dot that moves faster than the window's mean, but one wild glitch cannot widen
+    it for the next ``window`` frames. When ``confirm`` outliers in a row agree with each other
+    (all within ``min_band`` of their mean) the dot has really moved, and they replace the window:
+    a jump is first rejected, then accepted (§VI.E).
 
     Parameters
     ----------
@@ -22,13 +25,16 @@ class OutlierGate:
         Band half-width in standard deviations (3 in the paper).
     min_band : float
         Lower limit of the band half-width in pixels.
+    confirm : int
+        Consecutive agreeing outliers that establish a new location.
     """
 
-    def __init__(self, window=20, n_sigma=3.0, min_band=10.0):
-        if window < 2 or not n_sigma > 0 or not min_band > 0:
-            raise ValueError("need window >= 2, n_sigma > 0 and min_band > 0")
-        self.n_sigma, self.min_band = float(n_sigma), float(min_band)
+    def __init__(self, window=20, n_sigma=3.0, min_band=10.0, confirm=3):
+        if window < 2 or not n_sigma > 0 or not min_band > 0 or confirm < 1:
+            raise ValueError("need window >= 2, n_sigma > 0, min_band > 0 and confirm >= 1")
+        self.n_sigma, self.min_band, self.confirm = float(n_sigma), float(min_band), int(confirm)
         self._locations = deque(maxlen=int(window))
+        self._pending = []                  # consecutive outliers, oldest first
 
     def __len__(self):
         return len(self._locations)
@@ -48,6 +54,19 @@ class OutlierGate:
         mean, half = band
         return bool(np.any(np.abs(np.asarray(z, dtype=float) - mean) > half))
 
-    def push(self, z):
-        """Add a location to the window (the oldest leaves when it is full)."""
-        self._locations.append(np.asarray(z, dtype=float).copy())
+    def push(self, z, outlier=False):
+        """Record a location (the oldest leaves a full window): an inlier as it is, an outlier
+        clipped to the band, and ``confirm`` agreeing outliers in a row replace the window."""
+        z = np.asarray(z, dtype=float).copy()
+        if not outlier or not self._locations:
+            self._locations.append(z)
+            self._pending.clear()
+            return
+        mean, half = self.band()
+        self._locations.append(np.clip(z, mean - half, mean + half))
+        self._pending.append(z)
+        pts = np.asarray(self._pending[-self.confirm:])
+        if len(pts) == self.confirm and np.all(np.abs(pts - pts.mean(axis=0)) <= self.min_band):
+            self._locations.clear()
+            self._locations.extend(pts)
+            self._pending.clear()

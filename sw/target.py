@@ -140,7 +140,7 @@ class TargetTracker:
             if meas[d] is not None:
                 f.update(meas[d], self.r[status[d]])
             if f.initialised:
-                self.gates[d].push(meas[d] if meas[d] is not None else f.t)
+                self.gates[d].push(meas[d] if meas[d] is not None else f.t, status[d] == OUTLIER)
             f.commit()
         return self._estimate(status)
 

@@ -80,6 +80,32 @@ def test_abrupt_jump_first_rejected_then_accepted():
     assert abs(pos[-1] - 360) < 1.5  # and the filter has moved to the new place
 
 
+def test_one_wild_glitch_does_not_open_the_gate():
+    """A 1000 px glitch must not widen the band so far that a 300 px glitch four frames later
+    passes as an inlier (found in review: the estimate jumped by 185 px)."""
+    tr = TargetTracker()
+    rng = np.random.default_rng(1)
+    red, cyan = np.array([300.0, 200.0]), np.array([250.0, 200.0])
+    for _ in range(30):
+        tr.step(red + rng.normal(0, 0.5, 2), cyan + rng.normal(0, 0.5, 2))
+    glitches = {0: 1000.0, 4: 300.0}
+    for k in range(10):
+        z = red + rng.normal(0, 0.5, 2) + [glitches.get(k, 0.0), 0.0]
+        e = tr.step(z, cyan + rng.normal(0, 0.5, 2))
+        assert e.status["red"] == (OUTLIER if k in glitches else INLIER), k
+        assert abs(e.positions["red"][0] - 300) < 5, k
+
+
+def test_paper_eq16_borrows_the_other_dots_velocity():
+    """Eq. (16) as written: a missing red dot moves by cyan's Eq. (15) velocity."""
+    tr = TargetTracker(borrow="eq16")
+    for k in range(30):
+        tr.step((300.0 + 3 * k, 200.0 - k), (250.0 + 3 * k, 200.0 - k))
+    before = np.array(tr.step(None, (250.0 + 90, 200.0 - 30)).positions["red"])
+    after = np.array(tr.step(None, (250.0 + 93, 200.0 - 31)).positions["red"])
+    assert after - before == pytest.approx((3.0, -1.0), abs=1e-3)   # cyan's estimates, not its input
+
+
 def test_missing_dot_follows_other_dot():
     tr = TargetTracker()
     for k in range(30):
