@@ -211,6 +211,8 @@ def estimate_similarity(
         raise ValueError(f"batch must be a positive integer, got {batch}")
     if not 0 <= min_ratio <= 1:
         raise ValueError(f"min_ratio must be in [0, 1], got {min_ratio}")
+    if isinstance(seed, (int, np.integer)) and seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed}")
     given = n
     if n < 2:
         return _invalid("fewer than two correspondences", n)

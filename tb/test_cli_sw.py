@@ -172,3 +172,16 @@ def test_calibrate_errors(capfd, tmp_path, board_images):
     code, _, err = run(capfd, "calibrate", paths[0], "--board", "9x6", "--out", bad_out)
     assert code == 2 and "cannot write" in err
     assert "Traceback" not in err
+
+
+@pytest.mark.parametrize("content,args,message", [
+    ("\ufeffx,y,x2,y2\n0,0,1,1\n10,0,11,1\n0,10,1,11\n", [], None),           # BOM before the header
+    ("0,0,1,1,\n10,0,11,1\n", [], "expected four numbers"),                   # trailing comma
+    ("0;0;1;1\n10;0;11;1\n", [], "separated by commas"),                      # wrong separator
+    ("0,0,1,1\n10,0,11,1\n", ["--seed", "-1"], "seed"),
+])
+def test_similarity_input_edge_cases(capsys, tmp_path, content, args, message):
+    path = tmp_path / "pairs.csv"
+    path.write_text(content, encoding="utf-8")
+    code, _, err = run(capsys, "similarity", str(path), *args)
+    assert (code == 0) if message is None else (code == 2 and message in err and "Traceback" not in err)

@@ -28,14 +28,18 @@ def read_pairs(path):
     """``(src, dst)`` arrays from a correspondence CSV; a first line naming x, y, x2, y2 (any
     order) is a header."""
     try:
-        with open(path, newline="") as f:
+        with open(path, newline="", encoding="utf-8-sig") as f:     # a BOM is not part of a name
             rows = [(n, r) for n, r in enumerate(csv.reader(f), 1) if any(c.strip() for c in r)]
     except OSError as exc:
         raise CommandError(f"cannot read {path}: {exc.strerror}") from None
     except (UnicodeDecodeError, csv.Error) as exc:
         raise CommandError(f"{path} is not a CSV text file: {exc}") from None
+    for line, row in rows[:1]:
+        if len(row) == 1 and any(sep in row[0] for sep in ";\t"):
+            raise CommandError(f"{path}:{line}: columns must be separated by commas, got {row[0]!r}")
     order = list(range(4))
-    if rows and not _numeric(rows[0][1]):
+    # A first line with no number at all is a header; one mixing numbers and text is a bad data row.
+    if rows and not any(_numeric([c]) for c in rows[0][1] if c.strip()):
         names = [c.strip().lower() for c in rows[0][1]]
         if sorted(names) != sorted(COLUMNS):
             raise CommandError(f"{path}: header must name the columns {', '.join(COLUMNS)}, got {rows[0][1]}")
@@ -58,13 +62,12 @@ def _numeric(row):
 
 
 def run(args):
-    if not args.threshold > 0:
-        raise CommandError("--threshold must be > 0")
-    if args.iterations < 1:
-        raise CommandError("--iterations must be >= 1")
     src, dst = read_pairs(args.pairs)
-    r = estimate_similarity(src, dst, threshold=args.threshold, iterations=args.iterations,
-                            adaptive=not args.fixed, seed=args.seed)
+    try:
+        r = estimate_similarity(src, dst, threshold=args.threshold, iterations=args.iterations,
+                                adaptive=not args.fixed, seed=args.seed)
+    except ValueError as exc:                   # the estimator validates every parameter
+        raise CommandError(str(exc).replace("threshold", "--threshold", 1)) from None
     s = r.similarity
     return {
         "valid": r.valid,
