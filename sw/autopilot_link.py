@@ -133,7 +133,7 @@ def encode(report, sequence):
     fields = [getattr(report, name) for name in report.__dataclass_fields__]
     try:
         payload = struct.pack(report.FORMAT, *fields)
-    except struct.error as exc:
+    except (struct.error, OverflowError) as exc:     # OverflowError: a float beyond float32
         raise ValueError(f"field out of range: {exc}") from None
     body = bytes([kind, sequence & 0xFF, len(payload)]) + payload
     return SYNC + body + struct.pack("<H", crc16(body))
@@ -149,15 +149,17 @@ class Decoder:
 
     Attributes
     ----------
-    packets, crc_errors, header_errors, skipped, lost : int
+    packets, crc_errors, header_errors, skipped, lost, duplicates : int
         Packets delivered; candidates rejected by CRC; by type/length; bytes discarded while
-        searching for sync; packets missing according to the sequence numbers.
+        searching for sync; packets missing according to the sequence numbers; packets whose
+        sequence number repeats the previous one (delivered all the same).
     """
 
     def __init__(self):
         self._buf = bytearray()
         self._last_seq = None
         self.packets = self.crc_errors = self.header_errors = self.skipped = self.lost = 0
+        self.duplicates = 0
 
     def feed(self, data):
         """Add received bytes (any bytes-like object); return the :class:`Packet` list they complete."""
@@ -192,7 +194,9 @@ class Decoder:
             del self._buf[:end]
             valid, *rest = struct.unpack(REPORTS[kind].FORMAT, body[3:])
             report = REPORTS[kind](bool(valid), *rest)
-            if self._last_seq is not None:
+            if self._last_seq is not None and seq == self._last_seq:
+                self.duplicates += 1                  # a repeated packet, not 255 lost ones
+            elif self._last_seq is not None:
                 self.lost += (seq - self._last_seq - 1) % 256
             self._last_seq = seq
             self.packets += 1

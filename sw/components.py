@@ -80,6 +80,13 @@ def as_streaks(streaks):
         raise ValueError("streak fields out of range (class 0..255, row/first/last 0..65535)")
     if np.any(table[:, 2] > table[:, 3]):
         raise ValueError("a streak has first > last (columns are inclusive)")
+    # Runs of one class in one row are separated by at least one other pixel (as the streak finder
+    # makes them); overlapping or touching ones would be split into separate components.
+    order = np.lexsort((table[:, 2], table[:, 1], table[:, 0]))
+    t = table[order]
+    same = (t[1:, 0] == t[:-1, 0]) & (t[1:, 1] == t[:-1, 1])
+    if np.any(same & (t[1:, 2] <= t[:-1, 3] + 1)):
+        raise ValueError("streaks of one class in one row overlap or touch; merge them into one run")
     out = np.zeros(len(table), STREAK_DTYPE)
     for k, name in enumerate(("class", "row", "first", "last")):
         out[name] = table[:, k]

@@ -1,8 +1,13 @@
 """pytest glue: every test taking a ``sim`` argument runs once per selected simulator (``HV_SIM``)."""
 
 import pytest
+from hypothesis import settings
 
 from tb import simulators
+
+# Property tests draw the same examples on every run, so that CI results are reproducible.
+settings.register_profile("heliovision", derandomize=True)
+settings.load_profile("heliovision")
 
 
 def pytest_generate_tests(metafunc):

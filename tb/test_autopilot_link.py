@@ -75,10 +75,10 @@ def test_never_raises_on_any_bytes(data, chunk):
 @settings(max_examples=50, deadline=None)
 @given(reps=reports, garbage=st.lists(st.binary(max_size=30), min_size=9, max_size=9))
 def test_resynchronises_after_garbage(reps, garbage):
-    # Garbage without the first sync byte cannot fake a packet start: every packet must come through.
-    garbage = [g.replace(SYNC[:1], b"") for g in garbage]
+    # Arbitrary garbage, false sync words included: every packet must still come through. The
+    # zero padding lets a false header at the end be refuted by its CRC instead of waiting for data.
     parts = [g + encode(r, k) for k, (g, r) in enumerate(zip(garbage, reps, strict=False))]
-    stream = b"".join(parts) + garbage[-1]
+    stream = b"".join(parts) + garbage[-1] + bytes(300)
     got = Decoder().feed(stream)
     assert [p.sequence for p in got] == list(range(len(reps)))
 
@@ -129,3 +129,19 @@ def test_reports_from_results():
     assert rep.valid and rep.status == 0 and rep.scale == pytest.approx(2.0)
     (pkt,) = Decoder().feed(encode(rep, 3))
     assert pkt.report == rep
+
+
+def test_repeated_sequence_is_a_duplicate_not_255_lost():
+    from sw.autopilot_link import DriftReport
+
+    report = DriftReport(True, 1.0, 0.0, 0.0, 0.0, 10, 12)
+    d = Decoder()
+    d.feed(encode(report, 7) + encode(report, 7) + encode(report, 8))
+    assert (d.packets, d.duplicates, d.lost) == (3, 1, 0)
+
+
+def test_float_overflow_is_a_value_error():
+    from sw.autopilot_link import DriftReport
+
+    with pytest.raises(ValueError, match="out of range"):
+        encode(DriftReport(True, 1e39, 0.0, 0.0, 0.0, 10, 12), 0)

@@ -28,6 +28,13 @@ def test_recovers_known_coefficients_from_exact_corners(alpha):
     assert cal.residual_after_px < 1e-3 < cal.residual_before_px
 
 
+def test_gauge_alpha2_is_one():
+    """α2 = 1 is a gauge: a lens with α2 = 1.1 is recovered as α / 1.1 (same correction up to scale)."""
+    model = RadialModel((2e-4, 1.1, 0.5), *SIZE)
+    cal = calibrate(synthetic_views(model, 0.0), BOARD, SIZE)
+    assert cal.model.alpha == pytest.approx((2e-4 / 1.1, 1.0, 0.5 / 1.1), rel=1e-3)
+
+
 def test_noisy_fit_is_unbiased():
     """Residuals are taken in the image as taken; in corrected coordinates the magnified edges pulled
     α1 about 3 % low (found in review). Mean of 20 fits with 0.5 px corner noise."""

@@ -90,3 +90,11 @@ def test_bad_records_raise_value_error(bad):
 def test_bad_connectivity():
     with pytest.raises(ValueError):
         connected_components([], connectivity=6)
+
+
+@pytest.mark.parametrize("streaks", [[(0, 0, 0, 9), (0, 0, 0, 9)], [(0, 0, 0, 4), (0, 0, 5, 9)],
+                                     [(1, 3, 2, 8), (1, 3, 6, 12)]])
+def test_overlapping_or_touching_runs_are_refused(streaks):
+    with pytest.raises(ValueError, match="overlap or touch"):
+        as_streaks(streaks)
+    as_streaks([(0, 0, 0, 4), (0, 0, 6, 9), (1, 0, 5, 5)])      # separated, or of another class
