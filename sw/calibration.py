@@ -143,6 +143,8 @@ def calibrate(views, board, image_size, iterations=30):
     ValueError
         With no views, or views whose corner count does not match the board.
     """
+    if min(board) < 3:
+        raise ValueError(f"a {board[0]}x{board[1]} board is too small: at least 3x3 inner corners")
     grid = board_grid(board)
     views = [np.asarray(v, dtype=float) for v in views]
     if not views:

@@ -224,8 +224,9 @@ def estimate_similarity(
         return _invalid("coincident points: fewer than two distinct points", n)
 
     # Vote over distinct correspondences; `back` maps them onto the rows as given.
-    pairs = np.stack([src_z, dst_z], axis=1)
-    _, first, back = np.unique(pairs, axis=0, return_index=True, return_inverse=True)
+    rows = np.ascontiguousarray(np.stack([src_z.real, src_z.imag, dst_z.real, dst_z.imag], axis=1))
+    _, first, back = np.unique(rows.view(np.dtype((np.void, rows.dtype.itemsize * 4))).ravel(),
+                               return_index=True, return_inverse=True)
     order = np.sort(first)
     rank = np.empty(len(first), int)
     rank[np.argsort(first)] = np.arange(len(first))

@@ -120,7 +120,7 @@ def test_target_similarity_against_reference():
     ref = [[350.0, 240.0], [290.0, 240.0]]
     tr = TargetTracker(reference=ref)
     for _ in range(10):
-        e = tr.step((330.0, 260.0 - 30.0), (330.0, 260.0 + 30.0))  # half the distance, turned 90°
+        e = tr.step((330.0, 260.0 - 30.0), (330.0, 260.0 + 30.0))  # same distance, turned 90°
     assert e.valid and e.reason == "ok"
     assert e.similarity.scale == pytest.approx(1.0, abs=1e-6)
     assert e.similarity.rotation_deg == pytest.approx(-90.0, abs=1e-6)

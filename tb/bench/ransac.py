@@ -12,6 +12,7 @@ REPEATS = 20
 
 FIGURES = {
     "ransac.ours_ms": "sw.similarity.estimate_similarity, 2,636 matches, 30% outliers, median ms",
+    "ransac.ours_fixed500_ms": "the paper's variant: exactly 500 two-point hypotheses, no early stop, ms",
     "ransac.opencv_ms": "cv2.estimateAffinePartial2D (RANSAC, 3 px) on the same data, median ms",
     "ransac.ours_err_px": "ours: worst corner displacement vs truth, 30% outliers, σ 0.5 px, median px",
     "ransac.opencv_err_px": "OpenCV: the same error on the same data, median px",
@@ -36,7 +37,7 @@ def _corner_err(m, truth):
 
 
 def run():
-    t_ours, t_cv, e_ours, e_cv, r_ours, r_cv = [], [], [], [], [], []
+    t_ours, t_fixed, t_cv, e_ours, e_cv, r_ours, r_cv = [], [], [], [], [], [], []
     for seed in range(REPEATS):
         truth, src, dst = _trial(seed)
         t0 = time.perf_counter()
@@ -44,8 +45,11 @@ def run():
         t1 = time.perf_counter()
         m, _ = cv2.estimateAffinePartial2D(src, dst, method=cv2.RANSAC, ransacReprojThreshold=3.0)
         t2 = time.perf_counter()
+        estimate_similarity(src, dst, threshold=3.0, seed=seed, iterations=500, adaptive=False)
+        t3 = time.perf_counter()
         t_ours.append(t1 - t0)
         t_cv.append(t2 - t1)
+        t_fixed.append(t3 - t2)
         e_ours.append(_corner_err(res.similarity.matrix(), truth))
         e_cv.append(_corner_err(m, truth))
         r_ours.append(abs(res.similarity.rotation_deg - truth.rotation_deg))
@@ -53,6 +57,7 @@ def run():
     med = lambda v: float(np.median(v))  # noqa: E731
     return {
         "ransac.ours_ms": med(t_ours) * 1e3,
+        "ransac.ours_fixed500_ms": med(t_fixed) * 1e3,
         "ransac.opencv_ms": med(t_cv) * 1e3,
         "ransac.ours_err_px": med(e_ours),
         "ransac.opencv_err_px": med(e_cv),
