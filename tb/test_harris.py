@@ -169,8 +169,10 @@ def test_rtl_feature_overflow_is_counted(sim):
          overflow=True, seed=24)
 
 
-@pytest.mark.parametrize("size", [[7, 7], [1024, 9]])
-def test_rtl_smallest_and_largest_width(sim, size):
+@pytest.mark.parametrize("size", [[7, 7], [1024, 9], [7, 512]])
+def test_rtl_smallest_and_largest_sizes(sim, size):
+    """7x7 is the smallest frame with a feature position; 1024 and 512 are the feature word's x and
+    y limits (a full 1024x512 frame would take minutes; each limit is reached on its own)."""
     _sim(sim, size, kinds=["noise", "texture"], pattern="light", seed=25)
 
 

@@ -75,8 +75,9 @@ def test_rtl_resynchronises_after_frame_errors(sim):
          faults=[None, "short", "bad_eol", "junk", "long", None], pattern="random", seed=32)
 
 
-def test_rtl_smallest_frame(sim):
-    _sim(sim, [5, 5], kinds=["noise", "texture"], pattern="light", seed=33)
+@pytest.mark.parametrize("size", [[5, 5], [1024, 6], [5, 512]])
+def test_rtl_smallest_and_largest_sizes(sim, size):
+    _sim(sim, size, kinds=["noise", "texture"], pattern="light", seed=33)
 
 
 def test_rtl_full_vga_frame(sim):
