@@ -24,7 +24,8 @@ class FrameStore(wiring.Component):
     Pixels are packed four to a 32-bit word, pixel ``x`` in byte ``x % 4``, rows word-aligned.
     Each frame goes to the next free slot in rotation. A slot is busy while it holds the pair the
     matcher took (until ``pair_done``), the pair on offer, or the last complete frame (the next
-    pair's template): at most five of eight, so a free slot always exists and no frame is lost.
+    pair's template), and the frame just finished is never reused at once: at most six of eight,
+    so a free slot always exists and no frame is lost.
     When two consecutive frames are complete their pair is offered on ``pair``; a newer pair
     replaces one the matcher has not taken yet, which counts in ``skipped``.
 
@@ -32,7 +33,7 @@ class FrameStore(wiring.Component):
     ----------
     width, height : int
     slots : int
-        Slots in rotation (8 in the paper; at least 5).
+        Slots in rotation (8 in the paper; at least 7).
     addr_bits : int
 
     Attributes
@@ -55,8 +56,8 @@ class FrameStore(wiring.Component):
 
     def __init__(self, width=640, height=480, slots=8, addr_bits=ADDR_BITS):
         check_geometry(width, height)
-        if slots < 5:
-            raise ValueError("at least 5 slots are needed so that a free slot always exists")
+        if slots < 7:
+            raise ValueError("at least 7 slots are needed so that a free slot always exists")
         self.width, self.height, self.slots, self.addr_bits = width, height, slots, addr_bits
         self.words_per_row, self.slot_shift = slot_geometry(width, height, slots, addr_bits)
         super().__init__({
@@ -82,22 +83,27 @@ class FrameStore(wiring.Component):
         offer_t, offer_s = Signal(range(S)), Signal(range(S))
         last_slot, last_frame, last_valid = Signal(range(S)), Signal(16), Signal()
 
+        reoffer = Signal()                           # a newer pair replaced the offer: shown next cycle
+        offered = self.pair.valid | reoffer
+
         def busy(s):
             return ((taken & ((taken_t == s) | (taken_s == s)))
-                    | (self.pair.valid & ((offer_t == s) | (offer_s == s)))
+                    | (offered & ((offer_t == s) | (offer_s == s)))
                     | (last_valid & (last_slot == s)))
 
+        # The first free slot after `cur` in rotation, never `cur` itself: the frame just finished
+        # there may become the last complete frame at this very edge.
         free = Signal(range(S))
-        for step in reversed(range(1, S + 1)):       # first free slot after `cur`, in rotation
+        for step in reversed(range(1, S)):
             cand = (cur + step) % S
             with m.If(~busy(cand)):
                 m.d.comb += free.eq(cand)
 
         can_issue = ~req.valid | req.ready
-        f = FramingCheck(m, i, W, active=1, at_start=~in_frame, column=x, status=self)
+        waiting = Signal()                           # a frame ended by a misplaced eol; sof is due
+        f = FramingCheck(m, i, W, active=1, at_start=~in_frame, column=x, status=self, stuck=waiting)
         take = f.good & can_issue
         m.d.comb += i.ready.eq(take | f.drop)
-        f.taken(take)
 
         px = i.payload.data
         start = ~in_frame                            # a good pixel here carries sof
@@ -111,11 +117,13 @@ class FrameStore(wiring.Component):
         complete = req.valid & req.ready & final_pending
         with m.If(req.ready):
             m.d.sync += [req.valid.eq(0), final_pending.eq(0)]
+        # A frame starts with every sof at the start, also one dropped for its eol (it ends at once).
+        with m.If(start & ((take & i.payload.sof) | (f.eol_bad & i.payload.sof))):
+            m.d.sync += [number.eq(self.frames), self.frames.eq(self.frames + 1)]
         with m.If(take):
             m.d.sync += x.eq(x + 1)
             with m.If(start):
-                m.d.sync += [cur.eq(free), in_frame.eq(1), y.eq(0), number.eq(self.frames),
-                             self.frames.eq(self.frames + 1)]
+                m.d.sync += [cur.eq(free), in_frame.eq(1), y.eq(0), waiting.eq(0)]
             with m.If(~word_done):
                 m.d.sync += acc.word_select(byte, 8).eq(px)
             with m.Else():
@@ -135,7 +143,8 @@ class FrameStore(wiring.Component):
                 m.d.sync += row_addr.eq(row)
         with m.If(f.sof_early | f.eol_bad):          # the frame ends incomplete; its slot is not used
             m.d.sync += [in_frame.eq(0), x.eq(0)]
-
+        with m.If(f.eol_bad):
+            m.d.sync += waiting.eq(1)
 
         # Pair on offer and pair taken.
         pair = self.pair
@@ -147,13 +156,18 @@ class FrameStore(wiring.Component):
             m.d.sync += [pair.valid.eq(0), taken.eq(1), taken_t.eq(offer_t), taken_s.eq(offer_s)]
         with m.Elif(self.pair_done):
             m.d.sync += taken.eq(0)
+        with m.If(reoffer):
+            m.d.sync += [pair.valid.eq(1), reoffer.eq(0)]
         with m.If(complete):
             m.d.sync += [self.stored.eq(self.stored + 1), last_slot.eq(cur), last_frame.eq(number),
                          last_valid.eq(1)]
-            with m.If(last_valid & (last_frame == number - 1)):
-                m.d.sync += [pair.valid.eq(1), offer_t.eq(last_slot), offer_s.eq(cur),
+            with m.If(last_valid & (last_frame == (number - 1)[:16])):    # frame numbers wrap
+                m.d.sync += [offer_t.eq(last_slot), offer_s.eq(cur),
                              pair.payload.template_frame.eq(last_frame),
                              pair.payload.search_frame.eq(number)]
                 with m.If(pair.valid & ~pair.ready):
-                    m.d.sync += self.skipped.eq(self.skipped + 1)
+                    # A stream may not change an offered payload: withdraw for one cycle, re-offer.
+                    m.d.sync += [self.skipped.eq(self.skipped + 1), pair.valid.eq(0), reoffer.eq(1)]
+                with m.Else():
+                    m.d.sync += pair.valid.eq(1)
         return m

@@ -51,8 +51,6 @@ class FramingCheck:
             m.d.sync += status.frame_errors.eq(status.frame_errors + 1)
         with m.If(self.eol_bad):
             m.d.sync += status.dropped.eq(status.dropped + 1)
+        with m.If(offered & at_start & px.sof):      # a sof ends a run of junk, whatever its eol
+            m.d.sync += dropping.eq(0)
 
-    def taken(self, cond):
-        """Tell the check that a good pixel was taken (ends a run of dropped pixels)."""
-        with self._m.If(cond):
-            self._m.d.sync += self.dropping.eq(0)

@@ -59,4 +59,6 @@ class Pipeline:
         with self.m.If(self.en):
             self.m.d.sync += [getattr(self.o.payload, k).eq(v) for k, v in fields.items()]
             self.m.d.sync += self.o.valid.eq(self._valid)
+        with self.m.Elif(self.o.ready):      # taken while held: it must not be offered again
+            self.m.d.sync += self.o.valid.eq(0)
         self.latency += 1

@@ -109,7 +109,6 @@ class WindowGenerator(wiring.Component):
         ]
         with m.If(f.sof_early | f.eol_bad):
             m.d.sync += poison.eq(1)
-        f.taken(good & out_free)
         with m.If(good & out_free):
             m.d.sync += ix.eq(ix + 1)
             with m.If(ix == W - 1):

@@ -6,7 +6,7 @@ from hdl.model.pixel import frame_to_transfers
 from tb import images
 
 #: Faults :func:`transfers` can inject into a frame.
-FAULTS = ("short", "bad_eol", "junk", "long")
+FAULTS = ("short", "bad_eol", "junk", "long", "bad_start")
 
 
 def transfers(cfg, frames=None):
@@ -36,6 +36,12 @@ def transfers(cfg, frames=None):
             d = np.concatenate([rng.integers(0, 256, (junk, *d.shape[1:])), d])
             s = np.concatenate([np.zeros(junk, bool), s])
             e = np.concatenate([np.zeros(junk, bool), e])
+        elif fault == "bad_start":                # junk, then a sof pixel with eol set: the rest is junk too
+            junk = int(rng.integers(1, w + 1))
+            d = np.concatenate([rng.integers(0, 256, (junk, *d.shape[1:])), d])
+            s = np.concatenate([np.zeros(junk, bool), s])
+            e = np.concatenate([np.zeros(junk, bool), e])
+            e[junk] = w > 1
         elif fault == "long":                     # an extra line after the frame
             d = np.concatenate([d, d[:w]])
             s, e = np.concatenate([s, np.zeros(w, bool)]), np.concatenate([e, e[:w]])

@@ -19,6 +19,7 @@ PATTERNS = {
     "bursty": (0.3, 40),
     "heavy": (0.7, 4),
     "starved": (0.95, 400),        # a consumer that hardly reads: for overflow tests
+    "stalled": (0.99, 3000),       # one that stops for thousands of cycles: across frame ends
 }
 
 

@@ -145,5 +145,5 @@ def test_rtl_slow_matcher_skips_pairs(sim):
 
 
 def test_rtl_resynchronises_after_frame_errors(sim):
-    faults = [None, None, "short", None, "bad_eol", None, None, "junk", None, "long", None, None]
+    faults = [None, None, "short", None, "bad_eol", None, "bad_start", "junk", None, "long", None, None]
     _sim(sim, [22, 10], kinds=KINDS, faults=faults, pattern="random", matcher_delay=0, seed=63)

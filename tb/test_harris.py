@@ -101,7 +101,7 @@ async def _run(dut):
         {"response": (PixelLayout(13), nf * w * h),
          "features": (FeatureRecord(), (lambda word: word >> 32, nf) if overflow else n_feat + nf)},
         timeout=40 * (len(words) + nf * 3 * (w + 4)) + 5000,
-        patterns={"features": "starved"} if overflow else None)
+        patterns={"features": cfg.get("consumer", "starved")} if overflow else None)
     resp = got["response"]["data"].reshape(nf, h, w)
     if cfg.get("corrupt"):
         resp[0, h // 2, w // 2] += 1
@@ -159,14 +159,21 @@ def test_rtl_threshold_and_paper_mode(sim):
 
 
 def test_rtl_resynchronises_after_frame_errors(sim):
-    kinds = ["texture", "noise", "texture", "checkerboard", "noise", "texture"]
-    _sim(sim, [40, 24], kinds=kinds, faults=[None, "short", "bad_eol", "junk", "long", None],
+    kinds = ["texture", "noise", "texture", "checkerboard", "noise", "edges", "texture"]
+    _sim(sim, [40, 24], kinds=kinds, faults=[None, "short", "bad_eol", "junk", "long", "bad_start", None],
          pattern="random", seed=23)
 
 
 def test_rtl_feature_overflow_is_counted(sim):
     _sim(sim, [40, 24], fifo_depth=16, kinds=["noise", "noise", "texture"], pattern="random",
          overflow=True, seed=24)
+
+
+def test_rtl_end_of_frame_waits_for_fifo_room(sim):
+    """A consumer that stalls across frame ends with a 4-entry FIFO: the end-of-frame record must
+    wait for room without the response stream repeating words (it did, found in review)."""
+    _sim(sim, [16, 9], fifo_depth=4, kinds=["noise"] * 6, pattern="none", overflow=True,
+         consumer="stalled", seed=28)
 
 
 @pytest.mark.parametrize("size", [[7, 7], [1024, 9], [7, 512]])

@@ -71,8 +71,8 @@ def test_rtl_all_kinds(sim, pattern):
 
 
 def test_rtl_resynchronises_after_frame_errors(sim):
-    _sim(sim, [23, 13], kinds=["texture", "noise", "edges", "noise", "texture", "texture"],
-         faults=[None, "short", "bad_eol", "junk", "long", None], pattern="random", seed=32)
+    _sim(sim, [23, 13], kinds=["texture", "noise", "edges", "noise", "texture", "edges", "texture"],
+         faults=[None, "short", "bad_eol", "junk", "long", "bad_start", None], pattern="random", seed=32)
 
 
 @pytest.mark.parametrize("size", [[5, 5], [1024, 6], [5, 512]])

@@ -192,7 +192,7 @@ def test_rtl_matches_model_under_bursty_stalls(sim):
 
 def test_rtl_resynchronises_after_frame_errors(sim):
     kinds = ["discs", "stripes", "edges", "discs", "stripes", "full", "discs"]
-    _sim(sim, kinds=kinds, faults=[None, "short", "bad_eol", "junk", "long", "short", None],
+    _sim(sim, kinds=kinds, faults=[None, "short", "bad_eol", "junk", "long", "bad_start", None],
          pattern="random", seed=42)
 
 

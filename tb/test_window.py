@@ -93,7 +93,7 @@ def test_rtl_5x5_all_kinds(sim):
 @pytest.mark.parametrize("n,size", [(3, [13, 9]), (5, [21, 11])])
 def test_rtl_resynchronises_after_frame_errors(sim, n, size):
     kinds = ["texture", "noise", "edges", "noise", "texture", "checkerboard", "texture"]
-    faults = [None, "short", "bad_eol", "junk", "long", None, None]
+    faults = [None, "short", "bad_eol", "junk", "long", "bad_start", None]
     _sim(sim, n, size, kinds=kinds, faults=faults, pattern="random", seed=5)
 
 
