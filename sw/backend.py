@@ -1,10 +1,13 @@
 """Run a core's RTL on user data, through its cocotb bench, for the ``--backend`` of the commands.
 
 The benches live in the source checkout's ``tb/`` (not installed with the package); they check the
-RTL against the golden model as usual and also write what the RTL produced to a JSON file.
+RTL against the golden model as usual and also write what the RTL produced to a file.
 """
 
+import contextlib
+import importlib
 import json
+import os
 import pathlib
 import sys
 import tempfile
@@ -14,15 +17,17 @@ import numpy as np
 BACKENDS = ("model", "icarus", "verilator")
 
 
-def run_rtl(sim, core, factory, params, test_module, frames, cfg):
-    """Simulate ``factory(**params)`` on ``frames`` (list of arrays) and return the bench's dump."""
+def bench_module(name, sim):
+    """Import ``tb.<name>`` from the checkout next to ``sw/``; CommandError when it is not there or
+    the simulator is missing."""
     from sw.cli import CommandError
 
     checkout = pathlib.Path(__file__).resolve().parent.parent
     if (checkout / "tb" / "runner.py").exists() and str(checkout) not in sys.path:
         sys.path.insert(0, str(checkout))
     try:
-        from tb import runner, simulators
+        module = importlib.import_module(f"tb.{name}")
+        from tb import simulators
     except ImportError as exc:
         raise CommandError(
             f"the {sim} backend runs the cocotb benches in tb/; run it from a source checkout "
@@ -31,13 +36,37 @@ def run_rtl(sim, core, factory, params, test_module, frames, cfg):
         simulators.get(sim)
     except simulators.SimulatorMissing as exc:
         raise CommandError(str(exc)) from exc
+    return module
+
+
+@contextlib.contextmanager
+def stdout_to_stderr():
+    """Send everything written to file descriptor 1 (tools included) to stderr: ``--json`` keeps
+    stdout for its one object."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    os.dup2(2, 1)
+    try:
+        yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+def run_rtl(sim, core, factory, params, test_module, frames, cfg):
+    """Simulate ``factory(**params)`` on ``frames`` (list of arrays) and return the bench's dump."""
+    from sw.cli import CommandError
+
+    runner = bench_module("runner", sim)
     with tempfile.TemporaryDirectory() as tmp:
         tmp = pathlib.Path(tmp)
         np.save(tmp / "frames.npy", np.stack(frames))
         dump = tmp / "dump.json"
         env = {**cfg, "frame_file": str(tmp / "frames.npy"), "dump": str(dump)}
         try:
-            runner.run(sim, core, factory, params, test_module, env=env, seed=1)
+            with stdout_to_stderr():
+                runner.run(sim, core, factory, params, test_module, env=env, seed=1)
         except AssertionError as exc:
             raise CommandError(f"RTL simulation failed: {str(exc).splitlines()[0]}") from exc
         return json.loads(dump.read_text())

@@ -1,9 +1,9 @@
 """``heliovision features IMAGE``: Harris features of any image, from the model or the RTL."""
 
-import os
-
 import cv2
 import numpy as np
+
+from sw.backend import BACKENDS
 
 NAME = "features"
 HELP = "detect Harris features (x, y, strength) in an image file"
@@ -13,18 +13,16 @@ def add_arguments(parser):
     parser.add_argument("image", help="image file (any format OpenCV reads; colour is converted to gray)")
     parser.add_argument("--threshold", type=int, default=1, help="minimum strength, 0..8191 (default: 1)")
     parser.add_argument("--no-nms", action="store_true", help="paper mode: no non-maximum suppression")
-    parser.add_argument("--backend", choices=("model", "icarus", "verilator"), default="model",
+    parser.add_argument("--backend", choices=BACKENDS, default="model",
                         help="golden model (default) or the RTL under a simulator")
 
 
 def load_gray(path):
     """An image file as 8-bit gray through the sensor's RGB → gray conversion."""
     from hdl.model.rgb2gray import rgb2gray
-    from sw.cli import CommandError
+    from sw.cli import read_image
 
-    img = cv2.imread(path, cv2.IMREAD_UNCHANGED) if os.path.isfile(path) else None
-    if img is None:
-        raise CommandError(f"cannot read image {path!r}")
+    img = read_image(path, cv2.IMREAD_UNCHANGED)
     if img.dtype != np.uint8:
         img = cv2.convertScaleAbs(img, alpha=255.0 / max(1, int(img.max())))
     if img.ndim == 3:

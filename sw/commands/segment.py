@@ -1,16 +1,15 @@
 """``heliovision segment IMAGE``: the colour pipeline (HSV, classes, streaks) on one image."""
 
-import contextlib
 import json
 import os
 import pathlib
-import sys
 import tempfile
+
+from sw.backend import BACKENDS, bench_module, stdout_to_stderr
 
 NAME = "segment"
 HELP = "run the colour pipeline on an image and print its streak records"
 DEFAULT_CLASSES = pathlib.Path(__file__).resolve().parent.parent / "data" / "classes.json"
-BACKENDS = ("model", "icarus", "verilator")
 
 
 def add_arguments(parser):
@@ -49,43 +48,20 @@ def read_classes(path):
     return [str(c.get("name", f"class{k}")) for k, c in enumerate(classes)], table, enable
 
 
-@contextlib.contextmanager
-def _stdout_to_stderr():
-    # Simulator builds and the runner write progress to stdout, which --json keeps for its object.
-    sys.stdout.flush()
-    saved = os.dup(1)
-    os.dup2(2, 1)
-    try:
-        with contextlib.redirect_stdout(sys.stderr):
-            yield
-    finally:
-        sys.stdout.flush()
-        os.dup2(saved, 1)
-        os.close(saved)
-
-
 def _rtl(backend, rgb, table, enable):
     """Records ``(N, 4)`` and the RTL's ``count`` and ``overflow`` from the cocotb bench."""
     import numpy as np
 
     from sw.cli import CommandError
 
-    # tb/ is not installed; from a source checkout (an editable install) it sits next to sw/.
-    root = pathlib.Path(__file__).resolve().parents[2]
-    if (root / "tb" / "runner.py").exists() and str(root) not in sys.path:
-        sys.path.insert(0, str(root))
-    try:
-        from tb.test_colour_pipeline import run_pipeline_rtl
-    except ImportError as exc:
-        raise CommandError(f"--backend {backend} needs a source checkout with tb/ (the testbenches are "
-                           f"not installed): {exc}") from None
+    run_pipeline_rtl = bench_module("test_colour_pipeline", backend).run_pipeline_rtl
     h, w = rgb.shape[:2]
     with tempfile.TemporaryDirectory() as tmp:
         image, out = os.path.join(tmp, "image.npy"), os.path.join(tmp, "records.json")
         np.save(image, rgb)
         seg = {"image": image, "out": out, "table": table.tolist(), "enable": int(enable)}
         try:
-            with _stdout_to_stderr():
+            with stdout_to_stderr():
                 run_pipeline_rtl(backend, w, h, segment=seg, seed=0)
         except Exception as exc:    # a missing simulator, a failed build or a failed run
             raise CommandError(f"{backend} run failed: {str(exc).splitlines()[0]}") from None
