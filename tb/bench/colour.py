@@ -1,6 +1,6 @@
 """Colour pipeline: RGB → HSV, the streak finder alone and the integrated pipeline (Verilator, no stalls)."""
 
-from tb.bench.pixel_cores import measure
+from tb.bench.simulate import measure
 from tb.test_streak import KINDS, SIZE
 
 FIGURES = {

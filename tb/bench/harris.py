@@ -5,7 +5,7 @@ import time
 from hdl.model import harris as harris_model
 from hdl.model import rank as rank_model
 from tb import images
-from tb.bench.pixel_cores import measure
+from tb.bench.simulate import measure
 
 FIGURES = {
     "harris.cycles_per_pixel": "cycles per pixel after pipeline fill, 640x480, no stalls (target 1.00)",

@@ -1,6 +1,6 @@
 """RGB → gray on one 640×480 frame, no stalls (Verilator)."""
 
-from tb.bench.pixel_cores import measure
+from tb.bench.simulate import measure
 
 FIGURES = {
     "rgb2gray.cycles_per_pixel": "cycles per pixel after pipeline fill, 640x480, no stalls (target 1.00)",

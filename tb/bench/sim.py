@@ -1,6 +1,6 @@
 """Simulation speed: the same 640×480 RGB → gray frame on Icarus and on Verilator."""
 
-from tb.bench.pixel_cores import measure
+from tb.bench.simulate import measure
 
 FIGURES = {}
 for _s in ("icarus", "verilator"):

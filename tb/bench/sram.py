@@ -1,7 +1,7 @@
 """SRAM controller under saturating load from both ports, and the frame store's frame rate."""
 
 from hdl.sim import ZBT_SRAM
-from tb.bench.pixel_cores import measure
+from tb.bench.simulate import measure
 
 FIGURES = {
     "sram.accesses_per_cycle": "both ports always requesting (half reads), latency 3: accesses per cycle",

@@ -1,6 +1,6 @@
 """3×3 and 5×5 window generators on one 640×480 frame, no stalls (Verilator)."""
 
-from tb.bench.pixel_cores import measure
+from tb.bench.simulate import measure
 
 FIGURES = {}
 for _n in (3, 5):

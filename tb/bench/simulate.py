@@ -1,4 +1,4 @@
-"""Shared measurement of pixel-stream cores: one unstalled 640×480 frame through the cocotb bench."""
+"""Measure a core through its cocotb bench: one run, its report and the wall time of the simulation."""
 
 import json
 import tempfile
