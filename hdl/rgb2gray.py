@@ -21,8 +21,6 @@ class RGBToGray(wiring.Component):
     o : Out(pixel_stream(8))
     """
 
-    LATENCY = 2
-
     def __init__(self):
         super().__init__({"i": In(pixel_stream(RGBLayout())), "o": Out(pixel_stream(8))})
 

@@ -91,3 +91,11 @@ def pack(layout, **fields):
                 chunks[:, j + 1] |= v >> np.uint64(CHUNK - s)
     cols = [chunks[:, j].tolist() for j in range(n)]
     return [sum(c[i] << (CHUNK * j) for j, c in enumerate(cols)) for i in range(count)]
+
+
+def pack_rgb_pixels(rgb, sof, eol):
+    """Words of an RGB pixel stream (``PixelLayout(RGBLayout())``) from ``(N, 3)`` pixels and markers."""
+    from hdl.pixel import PixelLayout, RGBLayout
+
+    return pack(PixelLayout(RGBLayout()), data__r=rgb[:, 0], data__g=rgb[:, 1], data__b=rgb[:, 2],
+                sof=sof, eol=eol)

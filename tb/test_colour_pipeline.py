@@ -44,9 +44,8 @@ def test_model_pipeline_equals_opencv_inrange_rle(h, w, seed):
 
 async def _run(dut):
     from hdl.model.pixel import split_frames
-    from hdl.pixel import PixelLayout, RGBLayout
     from tb.coretb import config
-    from tb.test_rgb2gray import payload_words
+    from tb.payload import pack_rgb_pixels
     from tb.test_streak import check_records
 
     cfg = config()
@@ -62,7 +61,7 @@ async def _run(dut):
     w, h = cfg["size"]
     data, sof, eol = (np.concatenate(x) for x in zip(*(
         (f.reshape(-1, 3), np.arange(w * h) == 0, np.arange(w * h) % w == w - 1) for f in frames)))
-    words = payload_words(PixelLayout(RGBLayout()), data, sof, eol)
+    words = pack_rgb_pixels(data, sof, eol)
     dut.thresholds.value = threshold_word(table)
     dut.enable.value = int(enable)
     if seg:

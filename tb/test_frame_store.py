@@ -35,8 +35,7 @@ async def _matcher(dut, tb, cfg, framing, w, h, taken, stop):
     rng = np.random.default_rng(cfg["seed"] + 1)
     bits = cfg["addr_bits"]
     wpr, _ = slot_geometry(w, h, 8, bits)
-    words = np.arange(h * wpr)
-    addr_of = (words // wpr) * wpr + words % wpr
+    offsets = np.arange(h * wpr)                    # a slot's words, rows back to back
     while not stop["done"]:
         await RisingEdge(dut.clk)
         if not dut.pair__valid.value:
@@ -53,7 +52,7 @@ async def _matcher(dut, tb, cfg, framing, w, h, taken, stop):
             await RisingEdge(dut.clk)
         for which, frame_no in (("template_base", t), ("search_base", s)):
             base = int(pair[which][0])
-            reqs = pack(SRAMRequest(bits), addr=base + addr_of)
+            reqs = pack(SRAMRequest(bits), addr=base + offsets)
             src = streams.Source(dut, "b__req", reqs, tb._pause(7, 997))
             snk = streams.Sink(dut, "b__resp", tb._pause(8, 991), len(reqs))
             await streams.run(dut.clk, [src], [snk], timeout=20 * len(reqs) + 100)

@@ -59,14 +59,14 @@ def stimulus(seed):
 
 async def _run(dut):
     from hdl.hsv import HSVLayout
-    from hdl.pixel import PixelLayout, RGBLayout
+    from hdl.pixel import PixelLayout
     from tb.coretb import CoreTB, config, report
-    from tb.test_rgb2gray import payload_words
+    from tb.payload import pack_rgb_pixels
 
     cfg = config()
     frames = stimulus(cfg["seed"])
     data, sof, eol = (np.concatenate(x) for x in zip(*(frame_to_transfers(f) for f in frames)))
-    words = payload_words(PixelLayout(RGBLayout()), data, sof, eol)
+    words = pack_rgb_pixels(data, sof, eol)
     tb = CoreTB(dut, cfg["pattern"], cfg["seed"])
     await tb.reset()
     got = await tb.stream({"i": words}, {"o": (PixelLayout(HSVLayout()), len(words))},

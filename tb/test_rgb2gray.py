@@ -7,8 +7,9 @@ import pytest
 
 from hdl.model.pixel import frame_to_transfers
 from hdl.model.rgb2gray import rgb2gray
-from hdl.pixel import PixelLayout, RGBLayout
+from hdl.pixel import PixelLayout
 from tb import images, runner
+from tb.payload import pack_rgb_pixels
 from tb.scoreboard import compare_frames
 
 KINDS = ["noise", "texture", "edges", "checkerboard", "flat", "black", "white"]
@@ -43,8 +44,8 @@ async def _run(dut):
     frames = frames_for(cfg)
     data, sof, eol = zip(*(frame_to_transfers(f) for f in frames))
     data = np.concatenate(data)
-    layout_in, layout_out = PixelLayout(RGBLayout()), PixelLayout(8)
-    words = payload_words(layout_in, data, np.concatenate(sof), np.concatenate(eol))
+    layout_out = PixelLayout(8)
+    words = pack_rgb_pixels(data, np.concatenate(sof), np.concatenate(eol))
     tb = CoreTB(dut, cfg["pattern"], cfg["seed"])
     await tb.reset()
     got = await tb.stream({"i": words}, {"o": (layout_out, len(words))}, timeout=20 * len(words) + 1000)
@@ -57,12 +58,6 @@ async def _run(dut):
     report(tb, pixels=int(np.prod(shape)))
     markers = np.stack([np.concatenate(sof), np.concatenate(eol)], -1).reshape(*shape, 2)
     compare_frames("rgb2gray markers", markers, np.stack([got["sof"], got["eol"]], -1).reshape(*shape, 2))
-
-
-def payload_words(layout, rgb, sof, eol):
-    from tb.payload import pack
-
-    return pack(layout, data__r=rgb[:, 0], data__g=rgb[:, 1], data__b=rgb[:, 2], sof=sof, eol=eol)
 
 
 run_frames = cocotb.test()(_run)
