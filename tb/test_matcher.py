@@ -10,7 +10,7 @@ import cv2
 import numpy as np
 
 from hdl.model import harris, matcher
-from sw.subpixel import refine
+from sw.subpixel import equiangular_offset, refine
 from tb import images
 
 
@@ -96,19 +96,36 @@ def test_integer_shifts_are_recovered():
         assert ok.sum() > 200 and hit[ok].mean() >= 0.95, (dx, dy, hit[ok].mean())
 
 
+def _equiangular(pairs):
+    """Per-axis equiangular fits: the separable baseline the refinement must beat."""
+    dx = equiangular_offset(pairs["left"], pairs["ssd"], pairs["right"])
+    dy = equiangular_offset(pairs["up"], pairs["ssd"], pairs["down"])
+    return pairs["x2"] + np.nan_to_num(dx), pairs["y2"] + np.nan_to_num(dy)
+
+
 def test_subpixel_refinement_improves_on_whole_pixels():
-    """Equiangular fits through the four neighbour SSDs. Measured median error 0.12 px (issue 5 asks
-    for below 0.1 px: not reached yet, see docs/matcher.md); whole-pixel matches have 0.5 px."""
-    errors, whole = [], []
-    for dx, dy in [(0.3, -0.4), (-2.25, 1.5), (5.6, 0.1), (0.5, 0.5)]:
-        a, b = _shifted_pair(dx, dy, 5)
-        pairs, _ = matcher.match(a, b, harris.features(a))
-        x2, y2, valid = refine(pairs)
-        x, y = pairs["x"].astype(float), pairs["y"].astype(float)
-        errors.append(np.hypot(x2 - x - dx, y2 - y - dy)[valid])
-        whole.append(np.hypot(pairs["x2"] - x - dx, pairs["y2"] - y - dy)[valid])
-    err, whole = np.concatenate(errors), np.concatenate(whole)
-    assert len(err) > 1000 and np.median(err) < 0.15 and np.median(err) < 0.4 * np.median(whole)
+    """Median error below 0.1 px over two scenes and eight shifts. Both scenes are noise-free, so
+    the noise floor is 0. Shift (0.05, 0.5) is one of the hard ones, with one axis near a whole pixel
+    and the other at half a pixel. Seed 5 is not in the calibration set of ``sw/subpixel.py``
+    (seeds 1000…1239) and neither is seed 6. Measured: 0.08 px, against 0.12 px for per-axis
+    equiangular fits and 0.5 px for whole-pixel matches."""
+    errors, whole, equi, worst = [], [], [], 0.0
+    for seed, shifts in [(5, [(0.3, -0.4), (-2.25, 1.5), (5.6, 0.1), (0.5, 0.5)]),
+                         (6, [(0.05, 0.5), (1.2, -3.3), (-0.45, 0.15), (-4.7, 2.2)])]:
+        for dx, dy in shifts:
+            a, b = _shifted_pair(dx, dy, seed)
+            pairs, _ = matcher.match(a, b, harris.features(a))
+            x2, y2, valid = refine(pairs)
+            x, y = pairs["x"].astype(float), pairs["y"].astype(float)
+            errors.append(np.hypot(x2 - x - dx, y2 - y - dy)[valid])
+            whole.append(np.hypot(pairs["x2"] - x - dx, pairs["y2"] - y - dy)[valid])
+            ex2, ey2 = _equiangular(pairs)
+            equi.append(np.hypot(ex2 - x - dx, ey2 - y - dy)[valid])
+            worst = max(worst, np.median(errors[-1]))
+    err, whole, equi = np.concatenate(errors), np.concatenate(whole), np.concatenate(equi)
+    assert len(err) > 3000 and np.median(err) < 0.1 and np.median(err) < 0.4 * np.median(whole)
+    assert np.median(err) < 0.8 * np.median(equi), (np.median(err), np.median(equi))
+    assert worst < 0.12, worst          # no shift is left far behind the pooled figure
 
 
 def test_model_matches_2000_features_quickly():
