@@ -53,7 +53,9 @@ def test_model_equals_brute_force():
         assert (p["x2"], p["y2"], p["ssd"]) == (sx + u + 4, sy + v + 4, ssd.min())
         assert p["second"] == np.where((abs(np.arange(25)[:, None] - v) <= 1) & (abs(np.arange(57) - u) <= 1),
                                        matcher.SSD_NONE, ssd).min()
-        assert p["left"] == (ssd[v, u - 1] if u else matcher.SSD_NONE)
+        for name, (du, dv) in matcher.NEIGHBOURS.items():
+            inside = 0 <= u + du < matcher.NU and 0 <= v + dv < matcher.NV
+            assert p[name] == (ssd[v + dv, u + du] if inside else matcher.SSD_NONE), name
 
 
 def test_model_borders_and_skips():

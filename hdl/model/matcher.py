@@ -18,7 +18,11 @@ PAIR_DTYPE = np.dtype([
     ("x", np.uint16), ("y", np.uint16), ("x2", np.uint16), ("y2", np.uint16),
     ("ssd", np.uint32), ("second", np.uint32),
     ("left", np.uint32), ("right", np.uint32), ("up", np.uint32), ("down", np.uint32),
+    ("up_left", np.uint32), ("up_right", np.uint32), ("down_left", np.uint32), ("down_right", np.uint32),
 ])
+#: The neighbours of the match in the record, as (du, dv) offsets in the search area.
+NEIGHBOURS = {"left": (-1, 0), "right": (1, 0), "up": (0, -1), "down": (0, 1),
+              "up_left": (-1, -1), "up_right": (1, -1), "down_left": (-1, 1), "down_right": (1, 1)}
 
 
 def search_origin(x, y, width, height):
@@ -56,8 +60,8 @@ def match(frame_a, frame_b, features, chunk=256):
 
     Returns ``(pairs, skipped)``: a :data:`PAIR_DTYPE` array in feature order and the number of
     features whose template does not fit. Ties go to the first position in raster order of the
-    search area; ``second`` is the best SSD outside the 3×3 neighbourhood of the match; the four
-    neighbours' SSDs are :data:`SSD_NONE` where they fall outside the search area.
+    search area; ``second`` is the best SSD outside the 3×3 neighbourhood of the match; the eight
+    neighbours' SSDs (:data:`NEIGHBOURS`) are :data:`SSD_NONE` where they fall outside the search area.
     """
     h, w = np.shape(frame_a)
     x, y = np.asarray(features["x"], np.int64), np.asarray(features["y"], np.int64)
@@ -80,6 +84,6 @@ def match(frame_a, frame_b, features, chunk=256):
         o["x2"], o["y2"] = sx + u + T_OFF, sy + v + T_OFF
         o["ssd"] = flat[k, best]
         o["second"] = np.where(near, SSD_NONE, ssd).reshape(n, -1).min(axis=1)
-        o["left"], o["right"] = padded[k, v + 1, u], padded[k, v + 1, u + 2]
-        o["up"], o["down"] = padded[k, v, u + 1], padded[k, v + 2, u + 1]
+        for name, (du, dv) in NEIGHBOURS.items():
+            o[name] = padded[k, v + 1 + dv, u + 1 + du]
     return out, int((~fits).sum())
