@@ -120,8 +120,9 @@ class Sink:
             self._ready = ready
 
 
-async def run(clk, sources, sinks, timeout, settle=0, limit=None):
-    """Service the streams until every source is drained and every sink has its words.
+async def run(clk, sources, sinks, timeout, settle=0, limit=None, until=None):
+    """Service the streams until every source is drained, every sink has its words and ``until()``
+    (if given: e.g. a count of done pulses) is true.
 
     Returns the number of cycles taken. Raises ``TimeoutError`` after ``timeout`` cycles, naming the
     progress of every stream, so that a hang is a clear failure, not a stuck simulation.
@@ -135,13 +136,14 @@ async def run(clk, sources, sinks, timeout, settle=0, limit=None):
         await edge
         for s in streams:
             s.sample(cycle)
-        if tail is None and all(s.done for s in streams):
+        if tail is None and all(s.done for s in streams) and (until is None or until()):
             tail = cycle + settle
         if (tail is not None and cycle >= tail) or cycle == limit:
             break
         if cycle >= timeout:
             progress = [f"source sent {s.sent}/{len(s.words)}" for s in sources]
             progress += [f"sink got {len(s.words)}/{s.expect}" for s in sinks]
+            progress += [] if until is None or until() else [f"{until.__doc__ or 'until()'} not reached"]
             raise TimeoutError(f"streams stalled after {cycle} cycles: {'; '.join(progress)}")
         cycle += 1
         for s in streams:

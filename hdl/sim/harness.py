@@ -67,3 +67,45 @@ class FrameStoreSystem(wiring.Component):
         for name in ("stored", "skipped", "frame", "frames", "frame_errors", "dropped", "error"):
             m.d.comb += getattr(self, name).eq(getattr(store, name))
         return m
+
+
+class MatcherSystem(wiring.Component):
+    """The correlator as in the sensor: frames into a :class:`hdl.frame_store.FrameStore` (port ``a``),
+    the :class:`hdl.matcher.Matcher` reading them back (port ``b``), and its features from outside.
+
+    Ports are the frame store's pixel input ``i``, the matcher's ``features`` and ``matches``, and
+    the SRAM ``latency``; status signals of both are brought out (the store's prefixed ``store_``).
+    """
+
+    def __init__(self, width, height, groups=1, lanes=4, buffer_depth=8192, addr_bits=ADDR_BITS):
+        from hdl.frame_store import FrameStore
+        from hdl.matcher import Matcher
+
+        self.store = FrameStore(width, height, 8, addr_bits)
+        self.matcher = Matcher(width, height, groups, lanes, buffer_depth, addr_bits)
+        self.addr_bits = addr_bits
+        members = {"i": self.store.signature.members["i"], "latency": In(3)}
+        members.update({f"store_{n}": Out(32) for n in ("stored", "skipped", "frame_errors")})
+        members.update({name: port for name, port in self.matcher.signature.members.items()
+                        if name not in ("pair", "pair_done", "mem")})
+        super().__init__(members)
+
+    def elaborate(self, platform):
+        m = Module()
+        m.submodules.store = store = self.store
+        m.submodules.matcher = matcher = self.matcher
+        m.submodules.sram = sram = SRAMSystem(self.addr_bits)
+        connect(m, store.mem, sram.a.req)
+        m.d.comb += sram.a.resp.ready.eq(1)          # the store only writes
+        connect(m, matcher.mem, sram.b)
+        connect(m, store.pair, matcher.pair)
+        m.d.comb += store.pair_done.eq(matcher.pair_done)
+        connect(m, wiring.flipped(self.i), store.i)
+        connect(m, wiring.flipped(self.features), matcher.features)
+        connect(m, matcher.matches, wiring.flipped(self.matches))
+        m.d.comb += sram.latency.eq(self.latency)
+        for name in ("stored", "skipped", "frame_errors"):
+            m.d.comb += getattr(self, f"store_{name}").eq(getattr(store, name))
+        for name in ("done", "template_frame", "frame_matches", "matched", "skipped", "stale", "overflow"):
+            m.d.comb += getattr(self, name).eq(getattr(matcher, name))
+        return m

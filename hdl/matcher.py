@@ -1,0 +1,218 @@
+"""Template-matching correlator: the dispatcher and its processing-element groups.
+
+Spec: ``docs/matcher.md``; golden model ``hdl/model/matcher.py``; one group is ``hdl/ssd_group.py``.
+"""
+
+from amaranth import Cat, Module, Mux, Signal
+from amaranth.lib import data, stream, wiring
+from amaranth.lib.fifo import SyncFIFOBuffered
+from amaranth.lib.wiring import In, Out
+
+from hdl.frame_store import PairLayout
+from hdl.harris import FeatureRecord
+from hdl.model.frame_store import slot_geometry
+from hdl.model.matcher import SH, SW, T, T_OFF
+from hdl.pixel import check_geometry
+from hdl.sram import ADDR_BITS, client_port
+from hdl.ssd_group import TEMPLATE_WORDS, WORDS_PER_ROW, JobLayout, MatchLayout, SSDGroup
+
+
+class BufferEntry(data.StructLayout):
+    """A buffered feature and the number of the frame it belongs to."""
+
+    def __init__(self):
+        super().__init__({"x": 10, "y": 9, "frame": 16})
+
+
+class Matcher(wiring.Component):
+    """Match the features of frame k into frame k + 1 with SSD template matching.
+
+    The dispatcher buffers every feature with its frame number (frames counted by the ``eof``
+    records of ``features``, from 0 at reset). When the frame store offers a pair (k, k + 1) it
+    takes it, discards buffered features of frames before k (``stale``), and for each feature of
+    frame k in order: skips it if its template leaves the frame (``skipped``), otherwise reads its
+    template from slot k and its search area from slot k + 1 through ``mem`` into the next group
+    in rotation (waiting until that group is free). Matches leave in feature order. When the
+    first feature of a later frame, or the ``eof`` of frame k, is reached and every group is done,
+    ``pair_done`` and ``done`` pulse and ``frame_matches`` holds the frame's number of matches.
+
+    Parameters
+    ----------
+    width, height : int
+        Frame geometry, at least 64 × 32 (the search area).
+    groups : int
+        Processing-element groups working on different features at once.
+    lanes : int
+        Template positions per group and cycle (4: the paper's four processing elements).
+    buffer_depth : int
+        Features the dispatcher holds. It must hold a frame's features while the next frame is
+        stored and the frame's own while its pair is matched: 8,192 for two of the paper's 2,636.
+    addr_bits : int
+
+    Attributes
+    ----------
+    features : In(stream.Signature(FeatureRecord()))
+        Harris features; always ready.
+    pair : In(stream.Signature(PairLayout()))
+        Frame pairs from :class:`hdl.frame_store.FrameStore`.
+    pair_done : Out(1)
+        Pulse: the pair taken last is finished; the frame store may reuse its slots.
+    mem : Out(client_port())
+        Reads through a port of :class:`hdl.sram.SRAMController`.
+    matches : Out(stream.Signature(MatchLayout()))
+    done : Out(1)
+        Pulse (interrupt): the matches of frame ``template_frame`` are complete.
+    template_frame, frame_matches : Out(16)
+        The frame whose features were matched last, and its number of matches.
+    matched, skipped, stale, overflow : Out(32)
+        Matches output; features skipped because their template leaves the frame; features
+        discarded because their frame's pair was never offered; features lost to a full buffer.
+    """
+
+    def __init__(self, width=640, height=480, groups=1, lanes=4, buffer_depth=8192, addr_bits=ADDR_BITS):
+        check_geometry(width, height)
+        if width < SW or height < SH:
+            raise ValueError(f"frames must be at least {SW} × {SH}, the search area")
+        if groups < 1:
+            raise ValueError("at least one group is needed")
+        self.width, self.height, self.groups, self.lanes = width, height, groups, lanes
+        self.buffer_depth, self.addr_bits = buffer_depth, addr_bits
+        self.words_per_row, _ = slot_geometry(width, height, 8, addr_bits)
+        self._groups = [SSDGroup(lanes) for _ in range(groups)]
+        super().__init__({
+            "features": In(stream.Signature(FeatureRecord())),
+            "pair": In(stream.Signature(PairLayout(addr_bits))), "pair_done": Out(1),
+            "mem": Out(client_port(addr_bits)),
+            "matches": Out(stream.Signature(MatchLayout())), "done": Out(1),
+            "template_frame": Out(16), "frame_matches": Out(16),
+            "matched": Out(32), "skipped": Out(32), "stale": Out(32), "overflow": Out(32),
+        })
+
+    def elaborate(self, platform):
+        m = Module()
+        W, H, G, WPR = self.width, self.height, self.groups, self.words_per_row
+        for j, grp in enumerate(self._groups):
+            m.submodules[f"group{j}"] = grp
+
+        # The feature buffer: features tagged with their frame; eof records only advance the count.
+        m.submodules.buffer = fifo = SyncFIFOBuffered(width=BufferEntry().size, depth=self.buffer_depth)
+        in_frame = Signal(16)
+        rec = self.features.payload
+        m.d.comb += [self.features.ready.eq(1), fifo.w_data.eq(Cat(rec.word.x, rec.word.y, in_frame)),
+                     fifo.w_en.eq(self.features.valid & ~rec.eof & fifo.w_rdy)]
+        with m.If(self.features.valid):
+            with m.If(rec.eof):
+                m.d.sync += in_frame.eq(in_frame + 1)
+            with m.Elif(~fifo.w_rdy):
+                m.d.sync += self.overflow.eq(self.overflow + 1)
+
+        head = BufferEntry()(fifo.r_data)
+        t_frame = Signal(16)
+        t_base, s_base = Signal(self.addr_bits), Signal(self.addr_bits)
+        age = Signal(16)                             # head's frame minus the pair's, modulo 2¹⁶
+        produced = Signal(16)                        # frames whose eof has arrived, minus the pair's
+        m.d.comb += [age.eq(head.frame - t_frame), produced.eq(in_frame - t_frame)]
+        older, same = age[15], age == 0
+        x, y = head.x, head.y
+        fits = (x >= T_OFF) & (x + T - T_OFF <= W) & (y >= T_OFF) & (y + T - T_OFF <= H)
+        sx = Mux(x < SW // 2, 0, Mux(x - SW // 2 > W - SW, W - SW, x - SW // 2))[:10] & ~3
+        sy = Mux(y < SH // 2, 0, Mux(y - SH // 2 > H - SH, H - SH, y - SH // 2))[:9]
+
+        nxt = Signal(range(G))                       # group the next feature goes to
+        out = Signal(range(G))                       # group whose match leaves next
+        job = Signal(JobLayout())
+        grps = self._groups
+        free = ~_select(nxt, [grp.busy for grp in grps])          # of group `nxt`
+        loading = _select(nxt, [grp.loading for grp in grps])
+        for j, grp in enumerate(grps):
+            m.d.comb += [grp.job.eq(job), grp.word.eq(self.mem.resp.payload),
+                         grp.word_valid.eq(self.mem.resp.valid & (nxt == j))]
+        m.d.comb += self.mem.resp.ready.eq(1)
+
+        # Request addresses: 8 template rows of 3 words, then 32 search rows of 16 words.
+        req = self.mem.req
+        in_search = Signal()
+        row, word = Signal(range(SH)), Signal(range(WORDS_PER_ROW))
+        row_addr = Signal(self.addr_bits)
+        m.d.comb += [req.payload.addr.eq(row_addr + word), req.payload.we.eq(0)]
+
+        matches, frame_count = self.matches, Signal(16)
+        all_idle = Cat(*(grp.busy for grp in grps)) == 0
+
+        head_ok = fifo.r_rdy & ~older & same
+        stale_now, skip_now, take_now = fifo.r_rdy & older, head_ok & ~fits, head_ok & fits & free
+        with m.FSM() as fsm:
+            with m.State("IDLE"):
+                with m.If(self.pair.valid):
+                    m.d.sync += [t_frame.eq(self.pair.payload.template_frame),
+                                 t_base.eq(self.pair.payload.template_base),
+                                 s_base.eq(self.pair.payload.search_base)]
+                    m.next = "SCAN"
+            with m.State("SCAN"):
+                with m.If(stale_now):
+                    m.d.sync += self.stale.eq(self.stale + 1)
+                with m.Elif(skip_now):
+                    m.d.sync += self.skipped.eq(self.skipped + 1)
+                with m.Elif(take_now):
+                    m.d.sync += [
+                        job.x.eq(x), job.y.eq(y), job.sx.eq(sx), job.sy.eq(sy),
+                        in_search.eq(0), row.eq(0), word.eq(0),
+                        row_addr.eq(t_base + (y - T_OFF) * WPR + ((x - T_OFF) >> 2)),
+                    ]
+                    m.next = "START"
+                with m.Elif((fifo.r_rdy & ~older & ~same) | (~fifo.r_rdy & (produced != 0) & ~produced[15])):
+                    m.next = "DRAIN"
+            with m.State("START"):
+                m.next = "FETCH"
+            with m.State("FETCH"):
+                last_word = Mux(in_search, WORDS_PER_ROW - 1, TEMPLATE_WORDS - 1)
+                last_row = Mux(in_search, SH - 1, T - 1)
+                with m.If(req.ready):
+                    m.d.sync += word.eq(word + 1)
+                    with m.If(word == last_word):
+                        m.d.sync += [word.eq(0), row.eq(row + 1), row_addr.eq(row_addr + WPR)]
+                        with m.If(row == last_row):
+                            m.d.sync += row.eq(0)
+                            with m.If(~in_search):
+                                m.d.sync += [in_search.eq(1),
+                                             row_addr.eq(s_base + job.sy * WPR + (job.sx >> 2))]
+                            with m.Else():
+                                m.next = "WAIT"
+            with m.State("WAIT"):                    # the group has all its words before the next job
+                with m.If(~loading):
+                    m.d.sync += nxt.eq(Mux(nxt == G - 1, 0, nxt + 1))
+                    m.next = "SCAN"
+            with m.State("DRAIN"):
+                with m.If(all_idle):
+                    # Every group is idle, so no match is being taken now.
+                    m.d.sync += [self.frame_matches.eq(frame_count), self.template_frame.eq(t_frame)]
+                    m.next = "IDLE"
+
+        # Plain expressions of the state, not comb statements in the FSM (see hdl/ssd_group.py).
+        scan = fsm.ongoing("SCAN")
+        m.d.comb += [
+            self.pair.ready.eq(fsm.ongoing("IDLE")),
+            fifo.r_en.eq(scan & (stale_now | skip_now | take_now)),
+            req.valid.eq(fsm.ongoing("FETCH")),
+            self.pair_done.eq(fsm.ongoing("DRAIN") & all_idle), self.done.eq(self.pair_done),
+        ]
+        m.d.comb += [grp.start.eq(fsm.ongoing("START") & (nxt == j)) for j, grp in enumerate(grps)]
+
+        # Matches leave in dispatch order, one group after the other.
+        m.d.comb += [matches.valid.eq(_select(out, [grp.result.valid for grp in grps])),
+                     matches.payload.eq(_select(out, [grp.result.payload.as_value() for grp in grps]))]
+        m.d.comb += [grp.result.ready.eq(matches.ready & (out == j)) for j, grp in enumerate(grps)]
+        with m.If(matches.valid & matches.ready):
+            m.d.sync += [out.eq(Mux(out == G - 1, 0, out + 1)), self.matched.eq(self.matched + 1),
+                         frame_count.eq(frame_count + 1)]
+        with m.If(self.done):
+            m.d.sync += frame_count.eq(0)
+        return m
+
+
+def _select(index, values):
+    """``values[index]`` as one OR of masked terms (an expression, so never X under Icarus at time 0)."""
+    result = 0
+    for j, value in enumerate(values):
+        result = result | Mux(index == j, value, 0)
+    return result

@@ -1,0 +1,267 @@
+"""A group of SSD processing elements: one feature's template against its search area.
+
+Spec: ``docs/matcher.md``; golden model ``hdl/model/matcher.py``; the dispatcher that feeds groups
+is ``hdl/matcher.py``.
+"""
+
+from amaranth import Cat, Const, Module, Mux, Signal, signed
+from amaranth.lib import data, stream, wiring
+from amaranth.lib.memory import Memory
+from amaranth.lib.wiring import In, Out
+
+from hdl.model.matcher import NEIGHBOURS, NU, NV, SH, SSD_BITS, SSD_NONE, SW, T, T_OFF
+
+WORDS_PER_ROW = SW // 4          # 16 SRAM words per search-area row
+TEMPLATE_WORDS = 3               # an 8-pixel template row spans at most 3 words
+LOAD_WORDS = T * TEMPLATE_WORDS + SH * WORDS_PER_ROW     # 24 + 512 reads per feature
+
+
+class JobLayout(data.StructLayout):
+    """A feature to match and the top-left corner of its search area."""
+
+    def __init__(self):
+        super().__init__({"x": 10, "y": 9, "sx": 10, "sy": 9})
+
+
+class MatchLayout(data.StructLayout):
+    """A match record: feature (x, y) of frame k at (x2, y2) in frame k+1, with its quality fields."""
+
+    def __init__(self):
+        fields = {"x": 10, "y": 9, "x2": 10, "y2": 9}
+        fields.update({name: SSD_BITS for name in ("ssd", "second", *NEIGHBOURS)})
+        super().__init__(fields)
+
+
+def group_geometry(lanes):
+    """``(groups of positions per row, search words read per cycle)`` for ``lanes`` positions per cycle."""
+    if lanes not in (4, 8, 16):
+        raise ValueError("lanes must be 4, 8 or 16")
+    return -(-NU // lanes), lanes // 4 + 2
+
+
+def _argmin(m, items, name):
+    """Tree minimum of ``(value, valid, index)`` triples; of equal values the earlier item wins.
+
+    Every node is a named signal: nested expressions would be emitted again at each use.
+    """
+    level = 0
+    while len(items) > 1:
+        paired = []
+        for k, (a, b) in enumerate(zip(items[0::2], items[1::2])):
+            node = (Signal.like(a[0], name=f"{name}_{level}_{k}_min"), Signal(name=f"{name}_{level}_{k}_valid"),
+                    Signal.like(a[2], name=f"{name}_{level}_{k}_index"))
+            take_b = b[1] & (~a[1] | (b[0] < a[0]))
+            m.d.comb += [node[0].eq(Mux(take_b, b[0], a[0])), node[1].eq(a[1] | b[1]),
+                         node[2].eq(Mux(take_b, b[2], a[2]))]
+            paired.append(node)
+        items = paired + ([items[-1]] if len(items) % 2 else [])
+        level += 1
+    return items[0]
+
+
+class SSDGroup(wiring.Component):
+    """``lanes`` processing elements sharing one template and one search area.
+
+    Each cycle the group reads one search-area row segment, ``lanes + 7`` pixels from a word
+    boundary, from ``lanes/4 + 2`` copies of the search memory (one block RAM each), and adds one
+    template row's 8 squared differences to each of ``lanes`` horizontally adjacent positions.
+    Pass 1 visits rows of positions v = 0…24, groups of ``lanes`` positions, template rows 0…7:
+    ``25 · ⌈57/lanes⌉ · 8`` cycles (3,000 for 4 lanes, the paper's figure), keeping the running
+    minimum (first in raster order) and storing every SSD. Pass 2 reads the stored surface back,
+    ``lanes`` SSDs per cycle, for the second-best score and the eight neighbours of the minimum.
+
+    Parameters
+    ----------
+    lanes : int
+        Template positions computed per cycle: 4 (the paper's group of four), 8 or 16.
+
+    Attributes
+    ----------
+    job : In(JobLayout())
+        Taken at ``start``.
+    start : In(1)
+        Pulse while idle: take ``job`` and load its template and search area from ``word``.
+    word, word_valid : In(32), In(1)
+        The SRAM words of the job, in order: 8 template rows of 3 words from word
+        ``(x − 4) // 4``, then 32 search rows of 16 words from word ``sx / 4``.
+    loading : Out(1)
+        Words of the job are still expected.
+    busy : Out(1)
+        A job is loading, being computed, or its result is not taken yet.
+    result : Out(stream.Signature(MatchLayout()))
+    """
+
+    def __init__(self, lanes=4):
+        self.lanes = lanes
+        self.n_groups, self.ports = group_geometry(lanes)
+        super().__init__({
+            "job": In(JobLayout()), "start": In(1), "word": In(32), "word_valid": In(1),
+            "loading": Out(1), "busy": Out(1), "result": Out(stream.Signature(MatchLayout())),
+        })
+
+    def elaborate(self, platform):
+        m = Module()
+        L, G, P = self.lanes, self.n_groups, self.ports
+        lane_shift = L.bit_length() - 1
+
+        job = Signal(JobLayout())
+        m.submodules.template = tmem = Memory(shape=8 * T, depth=T, init=[])
+        m.submodules.search = smem = Memory(shape=32, depth=SH * WORDS_PER_ROW, init=[])
+        m.submodules.surface = fmem = Memory(shape=L * SSD_BITS, depth=NV * G, init=[])
+        t_wr, s_wr, f_wr = tmem.write_port(), smem.write_port(), fmem.write_port()
+        t_rd, f_rd = tmem.read_port(), fmem.read_port()
+        s_rd = [smem.read_port() for _ in range(P)]      # the byte-window copies of the search area
+
+        # Loading: template rows are aligned to the feature as they arrive; search words stored as is.
+        ld_row, ld_word = Signal(range(SH)), Signal(range(WORDS_PER_ROW))
+        ld_search = Signal()
+        t_acc = Signal(64)
+        s_addr = Signal(range(SH * WORDS_PER_ROW))
+        m.d.comb += [
+            t_wr.addr.eq(ld_row), s_wr.addr.eq(s_addr), s_wr.data.eq(self.word),
+            t_wr.data.eq((Cat(t_acc, self.word) >> (job.x[:2] * 8))[:8 * T]),
+        ]
+
+        # Pass 1 counters (stage 0) and the pipeline behind them.
+        v, g, r = Signal(range(NV)), Signal(range(G)), Signal(range(T))
+        issuing = Signal()
+        rows = Signal(range(SH + T))
+        m.d.comb += rows.eq(v + r)
+        for j, port in enumerate(s_rd):
+            m.d.comb += port.addr.eq((rows << 4) + (g << (lane_shift - 2)) + j)
+        m.d.comb += t_rd.addr.eq(r)
+
+        def delayed(name, value):
+            reg = Signal.like(value, name=name)
+            m.d.sync += reg.eq(value)
+            return reg
+
+        s1 = [delayed(f"s1_{n}", val) for n, val in (("valid", issuing), ("v", v), ("g", g), ("r", r))]
+        # Stage 1: the row segment and template row are out of the memories; square the differences.
+        seg = Cat(*(port.data for port in s_rd))
+        sq = [[Signal(16, name=f"sq_{ln}_{c}") for c in range(T)] for ln in range(L)]
+        for ln in range(L):
+            for c in range(T):
+                a, b = seg.word_select(ln + c, 8), t_rd.data.word_select(c, 8)
+                diff = Mux(a > b, a - b, b - a)[:8]
+                m.d.sync += sq[ln][c].eq(diff * diff)
+        s2 = [delayed(f"s2_{n}", val) for n, val in zip(("valid", "v", "g", "r"), s1)]
+        # Stage 2: one template row's contribution per lane.
+        row_sum = [Signal(19, name=f"row_sum_{ln}") for ln in range(L)]
+        for ln in range(L):
+            m.d.sync += row_sum[ln].eq(sum(sq[ln]))
+        s3_valid, s3_v, s3_g, s3_r = (delayed(f"s3_{n}", val) for n, val in zip(("valid", "v", "g", "r"), s2))
+        # Stage 3: accumulate over the template rows; after row 7 the lane's SSD is complete.
+        acc = [Signal(SSD_BITS, name=f"acc_{ln}") for ln in range(L)]
+        done4, v4, g4 = Signal(), Signal(range(NV)), Signal(range(G))
+        ssd4 = [Signal(SSD_BITS, name=f"ssd4_{ln}") for ln in range(L)]
+        m.d.sync += done4.eq(s3_valid & (s3_r == T - 1))
+        with m.If(s3_valid):
+            m.d.sync += [v4.eq(s3_v), g4.eq(s3_g)]
+            for ln in range(L):
+                total = Mux(s3_r == 0, 0, acc[ln]) + row_sum[ln]
+                m.d.sync += [acc[ln].eq(total), ssd4[ln].eq(total)]
+        # Stage 4: store the surface and keep the first minimum in raster order.
+        best, bu, bv = Signal(SSD_BITS), Signal(range(NU)), Signal(range(NV))
+        f_addr = Signal(range(NV * G))
+        lane_ok = [Signal(name=f"lane_ok_{ln}") for ln in range(L)]
+        m.d.comb += [ok.eq(((g4 << lane_shift) + ln) < NU) for ln, ok in enumerate(lane_ok)]
+        lmin, lvalid, lidx = _argmin(m, [(ssd4[ln], lane_ok[ln], Const(ln, range(L))) for ln in range(L)], "pass1")
+        m.d.comb += [f_wr.data.eq(Cat(*ssd4)), f_wr.en.eq(done4)]
+        with m.If(done4):
+            m.d.sync += f_addr.eq(f_addr + 1)
+            with m.If(lvalid & (lmin < best)):
+                m.d.sync += [best.eq(lmin), bu.eq((g4 << lane_shift) | lidx), bv.eq(v4)]
+
+        # Pass 2: the stored surface, one word (lanes SSDs) per cycle.
+        v2, g2 = Signal(range(NV)), Signal(range(G))
+        reading = Signal()
+        q1_valid, q1_v, q1_g = delayed("q1_valid", reading), delayed("q1_v", v2), delayed("q1_g", g2)
+        m.d.comb += f_wr.addr.eq(f_addr)
+        m.d.comb += f_rd.addr.eq(f_addr)
+        second = Signal(SSD_BITS)
+        nb = {k: Signal(SSD_BITS, name=k) for k in NEIGHBOURS}
+        cands = []
+        for ln in range(L):
+            val = f_rd.data.word_select(ln, SSD_BITS)
+            # Named signals: an Amaranth expression used several times is emitted once per use.
+            du, dv = Signal(signed(8), name=f"du_{ln}"), Signal(signed(7), name=f"dv_{ln}")
+            ok, near = Signal(name=f"ok_{ln}"), Signal(name=f"near_{ln}")
+            u = (q1_g << lane_shift) + ln
+            m.d.comb += [
+                du.eq(Cat(u, Const(0, 1)).as_signed() - Cat(bu, Const(0, 1)).as_signed()),
+                dv.eq(Cat(q1_v, Const(0, 1)).as_signed() - Cat(bv, Const(0, 1)).as_signed()),
+                ok.eq(u < NU),
+                near.eq((du >= -1) & (du <= 1) & (dv >= -1) & (dv <= 1)),
+            ]
+            cands.append((val, ok & ~near, Const(0, 1)))
+            for k, (eu, ev) in NEIGHBOURS.items():
+                with m.If(q1_valid & ok & (du == eu) & (dv == ev)):
+                    m.d.sync += nb[k].eq(val)
+        smin, svalid, _ = _argmin(m, cands, "pass2")
+        with m.If(q1_valid & svalid & (smin < second)):
+            m.d.sync += second.eq(smin)
+
+        res = self.result
+        with m.FSM() as fsm:
+            with m.State("IDLE"):
+                with m.If(self.start):
+                    m.d.sync += [job.eq(self.job), ld_row.eq(0), ld_word.eq(0), ld_search.eq(0), s_addr.eq(0)]
+                    m.next = "LOAD"
+            with m.State("LOAD"):
+                with m.If(self.word_valid):
+                    m.d.sync += ld_word.eq(ld_word + 1)
+                    with m.If(~ld_search):
+                        m.d.sync += t_acc.word_select(ld_word[:1], 32).eq(self.word)
+                        with m.If(ld_word == TEMPLATE_WORDS - 1):
+                            m.d.sync += [ld_word.eq(0), ld_row.eq(ld_row + 1)]
+                            with m.If(ld_row == T - 1):
+                                m.d.sync += [ld_search.eq(1), ld_row.eq(0)]
+                    with m.Else():
+                        m.d.sync += s_addr.eq(s_addr + 1)
+                        with m.If(s_addr == SH * WORDS_PER_ROW - 1):
+                            m.d.sync += [issuing.eq(1), v.eq(0), g.eq(0), r.eq(0), f_addr.eq(0),
+                                         best.eq(SSD_NONE), bu.eq(0), bv.eq(0)]
+                            m.next = "PASS1"
+            with m.State("PASS1"):
+                with m.If(issuing):
+                    m.d.sync += r.eq(r + 1)
+                    with m.If(r == T - 1):
+                        m.d.sync += [r.eq(0), g.eq(g + 1)]
+                        with m.If(g == G - 1):
+                            m.d.sync += [g.eq(0), v.eq(v + 1)]
+                            with m.If(v == NV - 1):
+                                m.d.sync += issuing.eq(0)
+                # The last SSDs leave stage 4 once the pipeline has drained.
+                with m.If(~issuing & ~s1[0] & ~s2[0] & ~s3_valid & ~done4):
+                    m.d.sync += [reading.eq(1), f_addr.eq(0), v2.eq(0), g2.eq(0), second.eq(SSD_NONE)]
+                    m.d.sync += [reg.eq(SSD_NONE) for reg in nb.values()]
+                    m.next = "PASS2"
+            with m.State("PASS2"):
+                with m.If(reading):
+                    m.d.sync += [f_addr.eq(f_addr + 1), g2.eq(g2 + 1)]
+                    with m.If(g2 == G - 1):
+                        m.d.sync += [g2.eq(0), v2.eq(v2 + 1)]
+                        with m.If(v2 == NV - 1):
+                            m.d.sync += reading.eq(0)
+                with m.If(~reading & ~q1_valid):
+                    m.d.sync += res.valid.eq(1)
+                    m.next = "RESULT"
+            with m.State("RESULT"):
+                with m.If(res.ready):
+                    m.d.sync += res.valid.eq(0)
+                    m.next = "IDLE"
+        # Outputs are plain expressions of registers, never comb statements inside the FSM: Icarus
+        # does not evaluate those at time 0, and they stay X until an input of theirs changes.
+        m.d.comb += [
+            self.busy.eq(~fsm.ongoing("IDLE")), self.loading.eq(fsm.ongoing("LOAD")),
+            t_wr.en.eq(self.loading & self.word_valid & ~ld_search & (ld_word == TEMPLATE_WORDS - 1)),
+            s_wr.en.eq(self.loading & self.word_valid & ld_search),
+        ]
+        m.d.comb += [
+            res.payload.x.eq(job.x), res.payload.y.eq(job.y),
+            res.payload.x2.eq(job.sx + bu + T_OFF), res.payload.y2.eq(job.sy + bv + T_OFF),
+            res.payload.ssd.eq(best), res.payload.second.eq(second),
+        ]
+        m.d.comb += [getattr(res.payload, k).eq(reg) for k, reg in nb.items()]
+        return m

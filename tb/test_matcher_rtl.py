@@ -1,0 +1,192 @@
+"""Correlator RTL (``hdl/matcher.py``, ``hdl/ssd_group.py``) against the golden model, both simulators.
+
+The system under test is ``hdl.sim.harness.MatcherSystem``: frames are written into SRAM by the frame
+store, the matcher takes each pair and reads it back, and the testbench feeds the features of every
+frame (Harris model features, or crafted ones at borders and corners). Model-side tests of the
+function itself are in ``tb/test_matcher.py``.
+"""
+
+import json
+
+import cocotb
+import numpy as np
+import pytest
+
+from hdl.model import harris, matcher
+from hdl.model.pixel import frame_to_transfers
+from hdl.sim import ZBT_SRAM
+from tb import images, runner
+
+
+
+def scenario(cfg):
+    """The frames and the features of each frame a configuration describes.
+
+    Frames are crops of one larger image moving by ``shift`` per frame (inside the search range),
+    with noise added. Features are the Harris model's (at most ``max_features`` per frame, strongest
+    kept in raster order), or with ``random_features`` that many random positions anywhere in (and
+    some outside) the frame plus its four corners. The last frame has none: no pair would use them,
+    and the testbench sends every feature long before the pairs are matched, so they would only
+    take buffer room.
+    """
+    w, h = cfg["size"]
+    if "frame_file" in cfg:                      # `heliovision match --backend`: the user's frames
+        frames = list(np.load(cfg["frame_file"]))
+        return frames, [np.array(cfg["features"], np.int64).reshape(-1, 2), np.zeros((0, 2), np.int64)]
+    rng = np.random.default_rng(cfg["seed"])
+    n, (dx, dy) = cfg["frames"], cfg.get("shift", [3, -2])
+    margin = 2 + (n - 1) * max(abs(dx), abs(dy))
+    big = images.make(cfg.get("kind", "texture"), h + 2 * margin, w + 2 * margin, cfg["seed"]).astype(int)
+    frames = []
+    for j in range(n):
+        crop = big[margin - j * dy:margin - j * dy + h, margin - j * dx:margin - j * dx + w]
+        frames.append(np.clip(crop + rng.integers(-3, 4, crop.shape), 0, 255).astype(np.uint8))
+    feats = []
+    for frame in frames[:-1]:
+        if cfg.get("random_features"):
+            k = cfg["random_features"]
+            xy = np.stack([rng.integers(0, w + 3, k), rng.integers(0, h + 3, k)], -1)
+            corners = [[0, 0], [w - 1, 0], [0, h - 1], [w - 1, h - 1], [4, 4], [w - 4, h - 4], [3, 4]]
+            feats.append(np.concatenate([corners, xy]))
+        else:
+            f = harris.features(frame, cfg.get("threshold", 1))
+            keep = np.sort(np.argsort(-f["strength"].astype(int), kind="stable")[:cfg.get("max_features", 10**6)])
+            feats.append(np.stack([f["x"][keep], f["y"][keep]], -1).astype(np.int64))
+    feats.append(np.zeros((0, 2), np.int64))     # the last frame's would never be matched
+    return frames, feats
+
+
+def expected_matches(frames, feats, t):
+    out, skipped = matcher.match(frames[t], frames[t + 1], {"x": feats[t][:, 0], "y": feats[t][:, 1]})
+    return out, skipped
+
+
+async def _run(dut):
+    from cocotb.triggers import ClockCycles, RisingEdge
+
+    from hdl.harris import FeatureRecord
+    from hdl.pixel import PixelLayout
+    from hdl.ssd_group import MatchLayout
+    from tb import streams
+    from tb.coretb import CoreTB, config, report
+    from tb.payload import pack, unpack
+    from tb.scoreboard import compare_records, compare_values
+
+    cfg = config()
+    frames, feats = scenario(cfg)
+    depth = cfg.get("buffer_depth", 8192)
+    if cfg.get("overflow"):                      # all of frame 0's features arrive before its pair
+        kept = [feats[0][:depth], *feats[1:]]
+    else:
+        kept = feats
+    tb = CoreTB(dut, cfg["pattern"], cfg["seed"], sources=("i", "features"), sinks=("matches",))
+    latency = cfg.get("latency") or int(np.random.default_rng(cfg["seed"]).integers(1, 5))
+    dut.latency.value = latency
+    await tb.reset()
+
+    done = []                                    # (template frame, matches) of every done pulse
+
+    async def watch_done():
+        while True:
+            await RisingEdge(dut.done)
+            await ClockCycles(dut.clk, 2)
+            done.append((int(dut.template_frame.value), int(dut.frame_matches.value)))
+
+    cocotb.start_soon(watch_done())
+    px = [frame_to_transfers(f) for f in frames]
+    pixels = pack(PixelLayout(8), data=np.concatenate([p[0] for p in px]), sof=np.concatenate([p[1] for p in px]),
+                  eol=np.concatenate([p[2] for p in px]))
+    xs = np.concatenate([np.append(f[:, 0], 0) for f in feats])
+    ys = np.concatenate([np.append(f[:, 1], 0) for f in feats])
+    eof = np.concatenate([np.append(np.zeros(len(f), int), 1) for f in feats])
+    records = pack(FeatureRecord(), word__x=xs, word__y=ys, eof=eof)
+    n_pairs = len(frames) - 1
+
+    def all_pairs_accounted():
+        """every pair matched or skipped by the frame store"""
+        return len(done) + int(dut.store_skipped.value) >= n_pairs
+
+    sources = [streams.Source(dut, "i", pixels, tb._pause(1, 4093)),
+               streams.Source(dut, "features", records, tb._pause(2, 4093))]
+    sink = streams.Sink(dut, "matches", tb._pause(3, 4093, cfg.get("consumer")), 0)
+    per_feature = 4200 * len(frames) * max(len(f) for f in feats) + 1
+    await streams.run(dut.clk, sources, [sink], timeout=8 * len(pixels) + per_feature + 5000, settle=64,
+                      until=all_pairs_accounted)
+    got = unpack(MatchLayout(), sink.words)
+    fields = [n for n in matcher.PAIR_DTYPE.names]
+
+    pos, skipped, processed = 0, 0, []
+    for t, count in done:
+        exp, skip = expected_matches(frames, kept, t)
+        compare_values(f"matches of frame {t}", len(exp), count)
+        compare_records(f"matches of frame {t} (latency {latency})", exp,
+                        {k: v[pos:pos + count] for k, v in got.items()}, fields)
+        pos, skipped = pos + count, skipped + skip
+        processed.append(t)
+    compare_values("matches outside any frame", pos, len(sink.words))
+    stale = sum(len(kept[t]) for t in range(max(processed, default=-1)) if t not in processed)
+    compare_values("skipped", skipped, int(dut.skipped.value))
+    compare_values("stale", stale, int(dut.stale.value))
+    compare_values("matched", pos, int(dut.matched.value))
+    compare_values("overflow", sum(len(f) for f in feats) - sum(len(f) for f in kept), int(dut.overflow.value))
+    compare_values("pairs matched + skipped by the frame store", n_pairs, len(done) + int(dut.store_skipped.value))
+    if cfg.get("expect_stale"):
+        assert stale > 0, "no frame's features went stale: the test tests nothing"
+    n_matched_features = int(sum(len(kept[t]) for t in processed)) - skipped
+    assert n_matched_features >= cfg.get("min_features", 0), f"only {n_matched_features} features matched"
+    if cfg.get("overflow"):
+        assert int(dut.overflow.value) > 0, "the buffer did not overflow: the test tests nothing"
+    tb.cycles, tb.latency = sink.last - sources[0].cycles[-1] if sink.words else 0, latency
+    report(tb, features=n_matched_features, matches=pos)
+    if cfg.get("dump"):                          # for `heliovision match --backend`
+        with open(cfg["dump"], "w") as fh:
+            json.dump({"skipped": int(dut.skipped.value), "overflow": int(dut.overflow.value),
+                       "pairs": [{k: int(got[k][j]) for k in fields} for j in range(pos)]}, fh)
+
+
+run_matcher = cocotb.test()(_run)
+
+
+def _sim(sim, size, groups=1, lanes=4, buffer_depth=8192, **cfg):
+    # 8 slots of the small frames fit 2^17 words (a faster SRAM model); VGA needs the full 2^20.
+    params = {"width": size[0], "height": size[1], "groups": groups, "lanes": lanes,
+              "buffer_depth": buffer_depth, "addr_bits": 17 if size[0] * size[1] <= 1 << 14 else 20}
+    runner.run(sim, "matcher_system", "hdl.sim.harness:MatcherSystem", params, "tb.test_matcher_rtl",
+               env={"size": size, "buffer_depth": buffer_depth, **cfg}, extra_sources=[ZBT_SRAM])
+
+
+# Four configurations (each is a Verilator build of about a minute): 70 × 40 frames, whose width is
+# not a multiple of 4, with 4 lanes × 1 group, 8 × 2 with a 16-entry buffer, 16 × 3; and VGA.
+SMALL = [70, 40]
+
+
+@pytest.mark.parametrize("lanes,groups,depth,pattern", [(4, 1, 8192, "random"), (8, 2, 16, "bursty"),
+                                                        (16, 3, 8192, "none")])
+def test_rtl_textured_pairs(sim, lanes, groups, depth, pattern):
+    """Three frames moving by (3, −2): both pairs, every group organisation, back-pressure."""
+    _sim(sim, SMALL, groups, lanes, depth, frames=3, max_features=8, pattern=pattern, seed=71 + lanes)
+
+
+def test_rtl_features_at_borders_and_corners(sim):
+    """Random positions everywhere (some outside the frame), clamped search areas on every side."""
+    _sim(sim, SMALL, 2, 8, 16, frames=2, kind="noise", random_features=9, pattern="random", seed=81)
+
+
+def test_rtl_buffer_overflow_is_counted(sim):
+    _sim(sim, SMALL, 2, 8, 16, frames=2, random_features=33, overflow=True, pattern="light", seed=82)
+
+
+def test_rtl_features_of_skipped_pairs_are_discarded(sim):
+    """A matcher too slow for the frame rate: the frame store replaces pairs, and the features of
+    the frames it skipped are discarded as stale when a later pair is taken."""
+    _sim(sim, SMALL, 1, 4, frames=5, max_features=5, pattern="light", consumer="heavy",
+         expect_stale=True, seed=83)
+
+
+@pytest.mark.long
+def test_rtl_vga_pair(sim):
+    """One 640 × 480 pair with more than 1,000 Harris features, four groups of 16 lanes.
+
+    About 1.75 M cycles: 5.5 minutes under Verilator, too long for `make test`; `make sim` runs it.
+    """
+    _sim(sim, [640, 480], 4, 16, frames=2, pattern="light", seed=84, min_features=1000)
