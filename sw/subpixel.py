@@ -1,47 +1,56 @@
 """Sub-pixel refinement and ambiguity test of template matches (spec: ``docs/matcher.md``).
 
-The correlator reports, with each match, its SSD, the SSDs of its four neighbours and the best SSD
-outside its 3×3 neighbourhood; the ratio of best to second best rejects repeated texture.
+The correlator reports, with each match, its SSD, the SSDs of its eight neighbours and the best SSD
+outside its 3×3 neighbourhood. The ratio of best to second best rejects repeated texture.
 
-Model. Near the match, ``h(n) = (SSD(n) − noise_ssd)**q`` is taken to be a quadratic form
-``(n − t)ᵀ G (n − t)`` of the integer offset ``n`` from the match, with ``t`` the true sub-pixel
-offset and ``G = [[a, b], [b, c]]`` positive definite. The power ``q`` makes the profile
-``|s|**(2/q)`` sharper than a parabola, as SSDs of images with sharp edges are. The plus-shaped
-stencil fixes ``a``, ``c`` and ``g = G t`` but not the cross term ``b``. Setting ``b = 0``
-(separable fits, whether parabolic or equiangular) leaves each row's minimum displaced by
-``(b/a)·t_y`` from the true one wherever the structure is oblique, as at a tilted corner. That is
-the largest error on the textured test scenes. The only extra evidence without diagonal SSDs is the
-depth of the minimum: at the true offset the SSD is the noise floor, so ``h(0) = gᵀ G⁻¹ g``. That
-one equation has two roots in ``b`` and none if the shape is slightly off, and it is ill-conditioned
-where ``g_x·g_y ≈ 0``. So ``b`` is inferred, not solved for. With ``κ = b / √(a·c)``, the prior is
-``κ ~ N(0, CROSS_SIGMA²)`` and the likelihood ``log(h(0) / gᵀ G(κ)⁻¹ g) ~ N(0, DEPTH_SIGMA²)``.
-The estimate is the posterior mean of ``t`` over a grid of ``κ``.
+Model. Near the match, the SSD surface is taken to be a quadratic in the integer offset
+``n = (u, v)`` from the match: ``S(n) ≈ s + (n − t)ᵀ G (n − t)``, with ``t`` the true sub-pixel
+offset and ``G = [[a, b], [b, c]]`` positive definite. Central differences over the 3×3
+neighbourhood give every term::
 
-Calibration (:data:`SHAPE_POWER`, :data:`CROSS_SIGMA`, :data:`DEPTH_SIGMA`), measured once and fixed
-here, not fitted to the test. The data are 240 textured scenes, seeds 1000…1239. Each frame is the
-central 240 × 320 of ``tb.images.make("texture", 320, 400, seed)``, moved by
+    a = (S(−1, 0) + S(1, 0)) / 2 − S(0, 0)        c = (S(0, −1) + S(0, 1)) / 2 − S(0, 0)
+    b = (S(−1, −1) + S(1, 1) − S(1, −1) − S(−1, 1)) / 8
+    G t = ((S(−1, 0) − S(1, 0)) / 4, (S(0, −1) − S(0, 1)) / 4)
+
+Then ``t = G⁻¹ (G t)``, the Newton step from the match to the minimum of the quadratic.
+
+Why the cross term. Separable fits, parabolic or equiangular, assume ``b = 0``. Wherever the
+structure is oblique, as at a tilted corner, each row's minimum then lies ``(b/a)·t_v`` from the
+true one. That is the largest error of separable fits. The diagonal SSDs measure ``b``, so the fit
+does not have to guess it.
+
+Why no noise floor. Only differences of SSDs enter. A constant added to all nine SSDs therefore
+changes nothing, and a common scale changes nothing either. Such a constant can be sensor noise
+(about ``64 · 2σ²`` for noise σ in both frames) or interpolation residue. A sharper profile
+``(S − floor)**q`` with ``q > 1`` fits sharp texture better but needs the floor, and it does not
+fit smooth images.
+
+Measurements, all on development scenes separate from the tests. The data are seeds 1000…1029.
+Each frame is the central 240 × 320 of ``tb.images.make("texture", 320, 400, seed)``, moved by
 ``numpy.random.default_rng(seed).uniform(-8, 8, 2)`` with cubic interpolation (``_shifted_pair``
-in ``tb/test_matcher.py``), then matched at its Harris features by the correlator model. From the
-full SSD surfaces, the diagonal SSDs give each feature's cross term,
-``b = (h(−1,−1) + h(1,1) − h(−1,1) − h(1,−1)) / 8``. Of the 194,000 unambiguous features with
-``|t| ≤ 0.5``:
+in ``tb/test_matcher.py``), then matched at its Harris features by the correlator model. Noise is
+Gaussian, rounded and clipped to 0…255. Figures are median errors in px for separable equiangular
+fits, for this fit, and for this fit on ``S**1.2``:
 
-- ``q = 1.2`` makes the depth residual ``log(h(0) / gᵀ G⁻¹ g)`` unbiased: its median is −0.02,
-  against +0.29 at q = 1.1 and −0.33 at q = 1.3.
-- ``CROSS_SIGMA`` is the spread of κ (1.4826 × median absolute deviation): 0.27.
-- ``DEPTH_SIGMA`` is the same spread of the depth residual: 0.31.
+- sharp frames: 0.102, 0.070 and 0.055;
+- sharp frames with noise σ = 2 added to both: 0.117, 0.087 and 0.075;
+- scenes blurred with σ = 1 before moving: 0.185, 0.057 and 0.095.
+
+On frames of independent random pixels (``images.make("noise", …)``) the SSD surface is a cone.
+There, equiangular fits do better: 0.083 px against 0.135 px over 36 fractional shifts in each
+of seeds 1000 and 1001. This is the one case measured where they win.
+
+The power is left at 1 because that is the one setting that needs no floor and has no constant to
+tune to the optics.
+The clip of the offset to ±0.5 px is the only other choice. With ±1 px instead, every median above
+changes by less than 0.001 px.
 """
 
 import numpy as np
 
-from hdl.model.matcher import SSD_NONE
+from hdl.model.matcher import NEIGHBOURS, SSD_NONE
 
-SHAPE_POWER = 1.2       # q: (SSD − floor)**q is modelled as quadratic in the offset
-CROSS_SIGMA = 0.27      # prior spread of κ = b / √(a·c), the normalised cross term
-DEPTH_SIGMA = 0.31      # spread of log(measured depth / modelled depth) of the minimum
-
-# |κ| < 1 keeps G positive definite; 0.95 leaves room for the 1/det without blowing up
-_KAPPA = np.linspace(-0.95, 0.95, 77)[:, None]
+MAX_OFFSET = 0.5    # px per axis: bounds the step where G is nearly singular (an edge, not a corner)
 
 
 def equiangular_offset(left, centre, right):
@@ -71,8 +80,11 @@ def equiangular_offset(left, centre, right):
     return np.where(bad, np.nan, np.clip(off, -0.5, 0.5))
 
 
-def refine(pairs, max_ratio=0.8, noise_ssd=0.0):
+def refine(pairs, max_ratio=0.8):
     """Sub-pixel match positions and a validity mask for correlator pairs.
+
+    The fit is the 2-D quadratic of the module docstring. It takes the match and its eight
+    neighbours, and needs no noise floor.
 
     Parameters
     ----------
@@ -80,48 +92,28 @@ def refine(pairs, max_ratio=0.8, noise_ssd=0.0):
         Correlator output, :data:`hdl.model.matcher.PAIR_DTYPE`.
     max_ratio : float
         A match is ambiguous unless its SSD is below ``max_ratio`` times the second best.
-    noise_ssd : float
-        Expected SSD at the true displacement. It is about ``64 · 2σ²`` for sensor noise of
-        standard deviation σ in both frames, and 0 for noise-free frames. The fit reads the
-        cross term from the depth of the minimum above this floor. Leaving it at 0 for noisy
-        frames biases that depth: at σ = 2 the error is worse than equiangular fits, and with the
-        right floor it is better.
 
     Returns
     -------
     x2, y2 : numpy.ndarray
         Float positions in frame k+1. They are the integer match where it cannot be refined.
     valid : numpy.ndarray
-        False for ambiguous matches and for matches missing a neighbour or lying on a flat
-        stretch of either axis.
+        True where the match is not ambiguous, all eight neighbours are in the search area, and
+        the quadratic through them has a minimum.
     """
-    h = {k: np.maximum(pairs[k].astype(np.float64) - noise_ssd, 0.0) ** SHAPE_POWER
-         for k in ("left", "ssd", "right", "up", "down")}
-    h0 = h["ssd"]
-    a, c = (h["left"] + h["right"]) / 2 - h0, (h["up"] + h["down"]) / 2 - h0
-    gx, gy = (h["left"] - h["right"]) / 4, (h["up"] - h["down"]) / 4
-    missing = np.zeros(len(pairs), bool)
-    for k in ("left", "right", "up", "down"):
-        missing |= pairs[k] == SSD_NONE
-    ok = ~missing & (a > 0) & (c > 0)
-    a, c = np.where(ok, a, 1.0), np.where(ok, c, 1.0)          # placeholders; masked below
-
-    b = _KAPPA * np.sqrt(a * c)                                 # (κ, pair)
+    s = {k: pairs[k].astype(np.float64) for k in ("ssd", *NEIGHBOURS)}
+    a = (s["left"] + s["right"]) / 2 - s["ssd"]
+    c = (s["up"] + s["down"]) / 2 - s["ssd"]
+    b = (s["up_left"] + s["down_right"] - s["up_right"] - s["down_left"]) / 8
+    gx, gy = (s["left"] - s["right"]) / 4, (s["up"] - s["down"]) / 4
     det = a * c - b * b
-    tx, ty = (c * gx - b * gy) / det, (a * gy - b * gx) / det
-    depth = gx * tx + gy * ty                                   # gᵀ G⁻¹ g, ≥ 0 for |κ| < 1
-    with np.errstate(divide="ignore", invalid="ignore"):
-        resid = np.log(h0) - np.log(depth)
-    # A minimum at or below the noise floor, or a zero gradient, says nothing about κ: the
-    # posterior is then the prior
-    informative = (h0 > 0) & (depth > 0).all(axis=0)
-    cost = (_KAPPA / CROSS_SIGMA) ** 2 + np.where(informative, resid / DEPTH_SIGMA, 0.0) ** 2
-    w = np.exp(-0.5 * (cost - cost.min(axis=0)))
-    w /= w.sum(axis=0)
-    # Clamp each hypothesis before averaging: a hypothesis putting the minimum beyond the
-    # neighbour contradicts the correlator's choice of this position
-    dx = (w * np.clip(tx, -0.5, 0.5)).sum(axis=0)
-    dy = (w * np.clip(ty, -0.5, 0.5)).sum(axis=0)
+    present = np.logical_and.reduce([pairs[k] != SSD_NONE for k in NEIGHBOURS])
+    # a, c ≥ 0 because the match is the smallest SSD, so det > 0 makes G positive definite:
+    # a flat axis or a saddle has no minimum to refine to
+    ok = present & (det > 0)
+    det = np.where(ok, det, 1.0)                                # placeholder; masked below
+    dx = np.clip((c * gx - b * gy) / det, -MAX_OFFSET, MAX_OFFSET)
+    dy = np.clip((a * gy - b * gx) / det, -MAX_OFFSET, MAX_OFFSET)
 
     x2 = pairs["x2"] + np.where(ok, dx, 0.0)
     y2 = pairs["y2"] + np.where(ok, dy, 0.0)

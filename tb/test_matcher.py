@@ -105,29 +105,43 @@ def _equiangular(pairs):
     return pairs["x2"] + np.nan_to_num(dx), pairs["y2"] + np.nan_to_num(dy)
 
 
+def _with_noise(frame, sigma, rng):
+    """Sensor noise: Gaussian of standard deviation sigma, rounded and clipped to 8 bits."""
+    return np.clip(np.round(frame + rng.normal(0, sigma, frame.shape)), 0, 255).astype(np.uint8)
+
+
+def _subpixel_errors(a, b, dx, dy):
+    """Euclidean errors of the refined, whole-pixel and equiangular positions of the valid pairs."""
+    pairs, _ = matcher.match(a, b, harris.features(a))
+    x2, y2, valid = refine(pairs)
+    x, y = pairs["x"].astype(float), pairs["y"].astype(float)
+    ex2, ey2 = _equiangular(pairs)
+    return [np.hypot(px - x - dx, py - y - dy)[valid] for px, py in
+            [(x2, y2), (pairs["x2"], pairs["y2"]), (ex2, ey2)]]
+
+
 def test_subpixel_refinement_improves_on_whole_pixels():
-    """Median error below 0.1 px over two scenes and eight shifts. Both scenes are noise-free, so
-    the noise floor is 0. Shift (0.05, 0.5) is one of the hard ones, with one axis near a whole pixel
-    and the other at half a pixel. Seed 5 is not in the calibration set of ``sw/subpixel.py``
-    (seeds 1000…1239) and neither is seed 6. Measured: 0.08 px, against 0.12 px for per-axis
-    equiangular fits and 0.5 px for whole-pixel matches."""
-    errors, whole, equi, worst = [], [], [], 0.0
+    """Median error below 0.1 px over two scenes and eight shifts. Shift (0.05, 0.5) is one of
+    the hard ones, with one axis near a whole pixel and the other at half a pixel. Seeds 5 and 6
+    are not among the development scenes of ``sw/subpixel.py`` (seeds 1000…1029). Measured:
+    0.066 px, against 0.116 px for per-axis equiangular fits and 0.47 px for whole-pixel matches.
+    The same shifts with noise σ = 2 in both frames, refined without being told the noise, give
+    0.089 px against 0.125 px."""
+    clean, noisy, worst = [], [], 0.0
     for seed, shifts in [(5, [(0.3, -0.4), (-2.25, 1.5), (5.6, 0.1), (0.5, 0.5)]),
                          (6, [(0.05, 0.5), (1.2, -3.3), (-0.45, 0.15), (-4.7, 2.2)])]:
+        rng = np.random.default_rng(seed)
         for dx, dy in shifts:
             a, b = _shifted_pair(dx, dy, seed)
-            pairs, _ = matcher.match(a, b, harris.features(a))
-            x2, y2, valid = refine(pairs)
-            x, y = pairs["x"].astype(float), pairs["y"].astype(float)
-            errors.append(np.hypot(x2 - x - dx, y2 - y - dy)[valid])
-            whole.append(np.hypot(pairs["x2"] - x - dx, pairs["y2"] - y - dy)[valid])
-            ex2, ey2 = _equiangular(pairs)
-            equi.append(np.hypot(ex2 - x - dx, ey2 - y - dy)[valid])
-            worst = max(worst, np.median(errors[-1]))
-    err, whole, equi = np.concatenate(errors), np.concatenate(whole), np.concatenate(equi)
-    assert len(err) > 3000 and np.median(err) < 0.1 and np.median(err) < 0.4 * np.median(whole)
-    assert np.median(err) < 0.8 * np.median(equi), (np.median(err), np.median(equi))
-    assert worst < 0.12, worst          # no shift is left far behind the pooled figure
+            clean.append(_subpixel_errors(a, b, dx, dy))
+            worst = max(worst, np.median(clean[-1][0]))
+            noisy.append(_subpixel_errors(_with_noise(a, 2, rng), _with_noise(b, 2, rng), dx, dy))
+    err, whole, equi = (np.median(np.concatenate(e)) for e in zip(*clean))
+    assert sum(len(e[0]) for e in clean) > 3000
+    assert err < 0.1 and err < 0.4 * whole and err < 0.7 * equi, (err, whole, equi)
+    assert worst < 0.1, worst           # no shift is left far behind the pooled figure
+    err, _, equi = (np.median(np.concatenate(e)) for e in zip(*noisy))
+    assert err < 0.8 * equi, (err, equi)
 
 
 def test_model_matches_2000_features_quickly():
