@@ -54,8 +54,11 @@ def stdout_to_stderr():
         os.close(saved)
 
 
-def run_rtl(sim, core, factory, params, test_module, frames, cfg):
-    """Simulate ``factory(**params)`` on ``frames`` (list of arrays) and return the bench's dump."""
+def run_rtl(sim, core, factory, params, test_module, frames, cfg, extra_sources=()):
+    """Simulate ``factory(**params)`` on ``frames`` (list of arrays) and return the bench's dump.
+
+    ``extra_sources``: hand-written Verilog the top level needs (``hdl/sim/``, e.g. the SRAM model).
+    """
     from sw.cli import CommandError
 
     runner = bench_module("runner", sim)
@@ -66,7 +69,7 @@ def run_rtl(sim, core, factory, params, test_module, frames, cfg):
         env = {**cfg, "frame_file": str(tmp / "frames.npy"), "dump": str(dump)}
         try:
             with stdout_to_stderr():
-                runner.run(sim, core, factory, params, test_module, env=env, seed=1)
+                runner.run(sim, core, factory, params, test_module, env=env, seed=1, extra_sources=extra_sources)
         except AssertionError as exc:
             raise CommandError(f"RTL simulation failed: {str(exc).splitlines()[0]}") from exc
         return json.loads(dump.read_text())

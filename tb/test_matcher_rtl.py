@@ -148,9 +148,7 @@ run_matcher = cocotb.test()(_run)
 
 
 def _sim(sim, size, groups=1, lanes=4, buffer_depth=8192, **cfg):
-    # 8 slots of the small frames fit 2^17 words (a faster SRAM model); VGA needs the full 2^20.
-    params = {"width": size[0], "height": size[1], "groups": groups, "lanes": lanes,
-              "buffer_depth": buffer_depth, "addr_bits": 17 if size[0] * size[1] <= 1 << 14 else 20}
+    params = {"width": size[0], "height": size[1], "groups": groups, "lanes": lanes, "buffer_depth": buffer_depth}
     runner.run(sim, "matcher_system", "hdl.sim.harness:MatcherSystem", params, "tb.test_matcher_rtl",
                env={"size": size, "buffer_depth": buffer_depth, **cfg}, extra_sources=[ZBT_SRAM])
 
@@ -190,3 +188,59 @@ def test_rtl_vga_pair(sim):
     About 1.75 M cycles: 5.5 minutes under Verilator, too long for `make test`; `make sim` runs it.
     """
     _sim(sim, [640, 480], 4, 16, frames=2, pattern="light", seed=84, min_features=1000)
+
+
+# --- command line --------------------------------------------------------------------------------
+
+def _match_cli(capsys, *args):
+    from sw.cli import main
+
+    code = main(["match", *map(str, args), "--json"])
+    out, err = capsys.readouterr()
+    return code, (json.loads(out) if code == 0 else None), err
+
+
+def _frame_files(tmp_path, w=SMALL[0], h=SMALL[1]):
+    import cv2
+
+    frames, _ = scenario({"size": [w, h], "frames": 2, "seed": 91, "shift": [2, 1]})
+    for name, frame in zip("ab", frames):
+        cv2.imwrite(str(tmp_path / f"{name}.png"), frame)
+    return frames, tmp_path / "a.png", tmp_path / "b.png"
+
+
+def test_cli_match_model(tmp_path, capsys):
+    frames, a, b = _frame_files(tmp_path)
+    code, out, err = _match_cli(capsys, a, b)
+    assert code == 0, err
+    exp, skipped = matcher.match(frames[0], frames[1], harris.features(frames[0]))
+    assert out["backend"] == "model" and out["count"] == len(exp) > 20 and out["skipped"] == skipped
+    assert [tuple(p[k] for k in matcher.PAIR_DTYPE.names) for p in out["pairs"]] == exp.tolist()
+    moved = sum((p["x2"] - p["x"], p["y2"] - p["y"]) == (2, 1) for p in out["pairs"])
+    assert moved >= 0.9 * out["count"], "the frames move by (2, 1)"
+    assert all({"x2_refined", "y2_refined", "refined"} <= set(p) for p in out["pairs"])
+
+
+def test_cli_match_rtl_equals_model(sim, tmp_path, capsys):
+    _, a, b = _frame_files(tmp_path)
+    _, ref, _ = _match_cli(capsys, a, b)
+    # The configuration of test_rtl_textured_pairs[16-3]: one Verilator build for both.
+    code, out, err = _match_cli(capsys, a, b, "--backend", sim, "--groups", 3, "--lanes", 16)
+    assert code == 0, err
+    assert out["backend"] == sim and out["pairs"] == ref["pairs"] and out["count"] > 0
+    assert (out["features"], out["skipped"], out["overflow"]) == (ref["features"], ref["skipped"], 0)
+
+
+@pytest.mark.parametrize("args,message", [
+    (["missing.png", "a.png"], "cannot read image"),
+    (["a.png", "small.png"], "differ in size"),
+    (["small.png", "small.png"], "the correlator takes"),
+    (["a.png", "b.png", "--groups", "0"], "--groups"),
+])
+def test_cli_match_errors(tmp_path, capsys, args, message):
+    import cv2
+
+    _frame_files(tmp_path)
+    cv2.imwrite(str(tmp_path / "small.png"), np.zeros((20, 40), np.uint8))
+    code, _, err = _match_cli(capsys, *[tmp_path / a if a.endswith(".png") else a for a in args])
+    assert code == 2 and message in err and "Traceback" not in err

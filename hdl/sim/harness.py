@@ -74,13 +74,16 @@ class MatcherSystem(wiring.Component):
     the :class:`hdl.matcher.Matcher` reading them back (port ``b``), and its features from outside.
 
     Ports are the frame store's pixel input ``i``, the matcher's ``features`` and ``matches``, and
-    the SRAM ``latency``; status signals of both are brought out (the store's prefixed ``store_``).
+    the SRAM ``latency``; ``addr_bits`` defaults to the smallest SRAM that holds the 8 slots; status signals of both are brought out (the store's prefixed ``store_``).
     """
 
-    def __init__(self, width, height, groups=1, lanes=4, buffer_depth=8192, addr_bits=ADDR_BITS):
+    def __init__(self, width, height, groups=1, lanes=4, buffer_depth=8192, addr_bits=None):
         from hdl.frame_store import FrameStore
         from hdl.matcher import Matcher
+        from hdl.model.frame_store import slot_geometry
 
+        if addr_bits is None:        # just big enough for the 8 slots: a smaller model simulates faster
+            addr_bits = slot_geometry(width, height, 8, ADDR_BITS)[1] + 3
         self.store = FrameStore(width, height, 8, addr_bits)
         self.matcher = Matcher(width, height, groups, lanes, buffer_depth, addr_bits)
         self.addr_bits = addr_bits

@@ -11,4 +11,5 @@ COMMANDS = [
     "calibrate",
     "features",
     "segment",
+    "match",
 ]

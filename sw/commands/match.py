@@ -1,0 +1,77 @@
+"""``heliovision match FRAME_A FRAME_B``: Harris features of A correlated into B, model or RTL."""
+
+import numpy as np
+
+from sw.backend import BACKENDS
+
+NAME = "match"
+HELP = "match the Harris features of one frame into the next (template-matching correlator)"
+QUALITY = ("ssd", "second", "left", "right", "up", "down")
+
+
+def add_arguments(parser):
+    parser.add_argument("frame_a", metavar="FRAME_A", help="frame k (features are detected here)")
+    parser.add_argument("frame_b", metavar="FRAME_B", help="frame k+1, same size")
+    parser.add_argument("--threshold", type=int, default=1, help="Harris minimum strength (default: 1)")
+    parser.add_argument("--backend", choices=BACKENDS, default="model",
+                        help="golden models (default) or the RTL of Harris and the correlator under a simulator")
+    parser.add_argument("--groups", type=int, default=4, help="RTL: processing-element groups (default 4)")
+    parser.add_argument("--lanes", type=int, choices=(4, 8, 16), default=16,
+                        help="RTL: template positions per group and cycle (default 16)")
+
+
+def run(args):
+    from hdl.model import harris, matcher
+    from hdl.pixel import MAX_HEIGHT, MAX_WIDTH
+    from sw.cli import CommandError
+    from sw.commands.features import load_gray
+    from sw.subpixel import refine
+
+    if not 0 <= args.threshold <= harris.STRENGTH_MAX:
+        raise CommandError(f"--threshold must be 0..{harris.STRENGTH_MAX}")
+    if args.groups < 1:
+        raise CommandError("--groups must be at least 1")
+    a, b = load_gray(args.frame_a), load_gray(args.frame_b)
+    if a.shape != b.shape:
+        raise CommandError(f"the frames differ in size: {a.shape[1]}x{a.shape[0]} and {b.shape[1]}x{b.shape[0]}")
+    h, w = a.shape
+    if not (matcher.SW <= w <= MAX_WIDTH and matcher.SH <= h <= MAX_HEIGHT):
+        raise CommandError(f"frames are {w}x{h}; the correlator takes {matcher.SW}..{MAX_WIDTH} x "
+                           f"{matcher.SH}..{MAX_HEIGHT}")
+    if args.backend == "model":
+        feats = harris.features(a, args.threshold)
+        found, skipped = matcher.match(a, b, feats)
+        pairs = [{k: int(p[k]) for k in matcher.PAIR_DTYPE.names} for p in found]
+        n_features, overflow = len(feats), 0
+    else:
+        from hdl.sim import ZBT_SRAM
+        from sw.backend import run_rtl
+
+        cfg = {"size": [w, h], "nms": True, "threshold": args.threshold, "pattern": "none", "seed": 1}
+        detected = run_rtl(args.backend, "harris", "hdl.harris:Harris",
+                           {"width": w, "height": h, "nms": True, "fifo_depth": 4096}, "tb.test_harris", [a], cfg)
+        xy = [[f["x"], f["y"]] for f in detected["features"]]
+        cfg = {"size": [w, h], "features": xy, "pattern": "none", "seed": 1, "latency": 3}
+        params = {"width": w, "height": h, "groups": args.groups, "lanes": args.lanes, "buffer_depth": 8192}
+        out = run_rtl(args.backend, "matcher_system", "hdl.sim.harness:MatcherSystem", params,
+                      "tb.test_matcher_rtl", [a, b], cfg, extra_sources=[ZBT_SRAM])
+        pairs, skipped = out["pairs"], out["skipped"]
+        n_features, overflow = len(xy), detected["overflow"] + out["overflow"]
+    arr = np.array([tuple(p[k] for k in matcher.PAIR_DTYPE.names) for p in pairs], matcher.PAIR_DTYPE)
+    x2, y2, valid = refine(arr)
+    for p, fx, fy, ok in zip(pairs, x2, y2, valid):
+        p.update({"x2_refined": round(float(fx), 4), "y2_refined": round(float(fy), 4), "refined": bool(ok)})
+    return {"width": w, "height": h, "backend": args.backend, "threshold": args.threshold,
+            "features": n_features, "skipped": skipped, "overflow": overflow, "count": len(pairs), "pairs": pairs}
+
+
+def text(result):
+    lines = [f"{result['count']} matches of {result['features']} features in {result['width']}x{result['height']} "
+             f"({result['backend']}; skipped {result['skipped']}, overflow {result['overflow']})",
+             f"{'x':>5} {'y':>5} {'x2':>5} {'y2':>5} " + " ".join(f"{k:>8}" for k in QUALITY)
+             + f" {'x2_sub':>8} {'y2_sub':>8} ok"]
+    for p in result["pairs"]:
+        lines.append(f"{p['x']:5d} {p['y']:5d} {p['x2']:5d} {p['y2']:5d} "
+                     + " ".join(f"{p[k]:8d}" for k in QUALITY)
+                     + f" {p['x2_refined']:8.2f} {p['y2_refined']:8.2f} {'yes' if p['refined'] else 'no'}")
+    return "\n".join(lines)
