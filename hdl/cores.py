@@ -5,9 +5,11 @@ from hdl.colour_pipeline import ColourPipeline
 from hdl.frame_store import FrameStore
 from hdl.harris import Harris
 from hdl.hsv import RGBToHSV
+from hdl.matcher import Matcher
 from hdl.rank import RankTransform
 from hdl.rgb2gray import RGBToGray
 from hdl.sram import SRAMController
+from hdl.ssd_group import SSDGroup
 from hdl.streak import StreakFinder
 from hdl.window import WindowGenerator
 
@@ -24,4 +26,6 @@ CORES = {
     "rank": lambda: RankTransform(width=640, height=480),
     "sram_controller": SRAMController,
     "frame_store": lambda: FrameStore(width=640, height=480),
+    "ssd_group": SSDGroup,
+    "matcher": lambda: Matcher(width=640, height=480),
 }

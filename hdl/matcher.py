@@ -11,7 +11,7 @@ from amaranth.lib.wiring import In, Out
 from hdl.frame_store import PairLayout
 from hdl.harris import FeatureRecord
 from hdl.model.frame_store import slot_geometry
-from hdl.model.matcher import SH, SW, T, T_OFF
+from hdl.model.matcher import SH, SW, T_OFF, T
 from hdl.pixel import check_geometry
 from hdl.sram import ADDR_BITS, client_port
 from hdl.ssd_group import TEMPLATE_WORDS, WORDS_PER_ROW, JobLayout, MatchLayout, SSDGroup
@@ -118,8 +118,8 @@ class Matcher(wiring.Component):
         sx = Mux(x < SW // 2, 0, Mux(x - SW // 2 > W - SW, W - SW, x - SW // 2))[:10] & ~3
         sy = Mux(y < SH // 2, 0, Mux(y - SH // 2 > H - SH, H - SH, y - SH // 2))[:9]
 
-        nxt = Signal(range(G))                       # group the next feature goes to
-        out = Signal(range(G))                       # group whose match leaves next
+        nxt = Signal(range(max(G, 2)))               # group the next feature goes to (1 bit at least)
+        out = Signal(range(max(G, 2)))               # group whose match leaves next
         job = Signal(JobLayout())
         grps = self._groups
         free = ~_select(nxt, [grp.busy for grp in grps])          # of group `nxt`

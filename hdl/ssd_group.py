@@ -9,7 +9,7 @@ from amaranth.lib import data, stream, wiring
 from amaranth.lib.memory import Memory
 from amaranth.lib.wiring import In, Out
 
-from hdl.model.matcher import NEIGHBOURS, NU, NV, SH, SSD_BITS, SSD_NONE, SW, T, T_OFF
+from hdl.model.matcher import NEIGHBOURS, NU, NV, SH, SSD_BITS, SSD_NONE, SW, T_OFF, T
 
 WORDS_PER_ROW = SW // 4          # 16 SRAM words per search-area row
 TEMPLATE_WORDS = 3               # an 8-pixel template row spans at most 3 words
@@ -48,8 +48,9 @@ def _argmin(m, items, name):
     while len(items) > 1:
         paired = []
         for k, (a, b) in enumerate(zip(items[0::2], items[1::2])):
-            node = (Signal.like(a[0], name=f"{name}_{level}_{k}_min"), Signal(name=f"{name}_{level}_{k}_valid"),
-                    Signal.like(a[2], name=f"{name}_{level}_{k}_index"))
+            at = f"{name}_{level}_{k}"
+            node = (Signal.like(a[0], name=f"{at}_min"), Signal(name=f"{at}_valid"),
+                    Signal.like(a[2], name=f"{at}_index"))
             take_b = b[1] & (~a[1] | (b[0] < a[0]))
             m.d.comb += [node[0].eq(Mux(take_b, b[0], a[0])), node[1].eq(a[1] | b[1]),
                          node[2].eq(Mux(take_b, b[2], a[2]))]
@@ -166,7 +167,8 @@ class SSDGroup(wiring.Component):
         f_addr = Signal(range(NV * G))
         lane_ok = [Signal(name=f"lane_ok_{ln}") for ln in range(L)]
         m.d.comb += [ok.eq(((g4 << lane_shift) + ln) < NU) for ln, ok in enumerate(lane_ok)]
-        lmin, lvalid, lidx = _argmin(m, [(ssd4[ln], lane_ok[ln], Const(ln, range(L))) for ln in range(L)], "pass1")
+        lanes = [(ssd4[ln], lane_ok[ln], Const(ln, range(L))) for ln in range(L)]
+        lmin, lvalid, lidx = _argmin(m, lanes, "pass1")
         m.d.comb += [f_wr.data.eq(Cat(*ssd4)), f_wr.en.eq(done4)]
         with m.If(done4):
             m.d.sync += f_addr.eq(f_addr + 1)

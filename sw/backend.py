@@ -69,7 +69,8 @@ def run_rtl(sim, core, factory, params, test_module, frames, cfg, extra_sources=
         env = {**cfg, "frame_file": str(tmp / "frames.npy"), "dump": str(dump)}
         try:
             with stdout_to_stderr():
-                runner.run(sim, core, factory, params, test_module, env=env, seed=1, extra_sources=extra_sources)
+                runner.run(sim, core, factory, params, test_module, env=env, seed=1,
+                           extra_sources=extra_sources)
         except AssertionError as exc:
             raise CommandError(f"RTL simulation failed: {str(exc).splitlines()[0]}") from exc
         return json.loads(dump.read_text())

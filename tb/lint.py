@@ -21,6 +21,8 @@ WAIVED = {
 #: UNUSEDSIGNAL is waived for Amaranth temporaries (``$N``: unused carry bits) and for the named
 #: wires it keeps for debugging (aliases of used logic), never for an input port of its module.
 #: DECLFILENAME is waived for submodules, which Amaranth writes into their top's file as ``<top>.<sub>``.
+#: CASEINCOMPLETE is waived for the case statements of Amaranth FSMs (``casez (fsm_state)``): the state
+#: register only ever holds the encodings of declared states, and the others keep every value.
 
 def _inputs(text):
     """Input port names of every module in a Verilog file: ``{module: {port, ...}}``."""
@@ -31,7 +33,9 @@ def _inputs(text):
 
 
 def lint(path, binary, env):
-    inputs = _inputs(path.read_text())
+    text = path.read_text()
+    inputs = _inputs(text)
+    source = text.splitlines()
     cmd = [binary, "--lint-only", "-Wall", str(path)]
     out = subprocess.run(cmd, capture_output=True, text=True, env=env).stderr
     problems = []
@@ -43,6 +47,8 @@ def lint(path, binary, env):
         tag, where, msg = m.groups()
         if tag in WAIVED:
             continue
+        if tag == "CASEINCOMPLETE" and "casez (fsm_state)" in source[int(where.split(":")[1]) - 1]:
+            continue                                      # an Amaranth FSM: other encodings never occur
         if tag == "DECLFILENAME" and re.search(rf"MODULE name: '{re.escape(path.stem)}\.", msg):
             continue                                      # Amaranth names submodules <top>.<sub>
         if tag == "UNUSEDSIGNAL":
@@ -72,7 +78,8 @@ def main(argv):
         for p in problems:
             print(f"  {p}")
         failed += bool(problems)
-    print(f"lint: waived {', '.join(WAIVED)}, generated unused wires and submodule file names (docs/lint.md)")
+    print(f"lint: waived {', '.join(WAIVED)}, generated unused wires, submodule file names and FSM case "
+          "statements (docs/lint.md)")
     return 1 if failed else 0
 
 

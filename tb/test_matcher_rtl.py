@@ -18,7 +18,6 @@ from hdl.sim import ZBT_SRAM
 from tb import images, runner
 
 
-
 def scenario(cfg):
     """The frames and the features of each frame a configuration describes.
 
@@ -50,7 +49,8 @@ def scenario(cfg):
             feats.append(np.concatenate([corners, xy]))
         else:
             f = harris.features(frame, cfg.get("threshold", 1))
-            keep = np.sort(np.argsort(-f["strength"].astype(int), kind="stable")[:cfg.get("max_features", 10**6)])
+            strongest = np.argsort(-f["strength"].astype(int), kind="stable")
+            keep = np.sort(strongest[:cfg.get("max_features", len(f))])
             feats.append(np.stack([f["x"][keep], f["y"][keep]], -1).astype(np.int64))
     feats.append(np.zeros((0, 2), np.int64))     # the last frame's would never be matched
     return frames, feats
@@ -94,8 +94,8 @@ async def _run(dut):
 
     cocotb.start_soon(watch_done())
     px = [frame_to_transfers(f) for f in frames]
-    pixels = pack(PixelLayout(8), data=np.concatenate([p[0] for p in px]), sof=np.concatenate([p[1] for p in px]),
-                  eol=np.concatenate([p[2] for p in px]))
+    data, sof, eol = (np.concatenate([p[k] for p in px]) for k in range(3))
+    pixels = pack(PixelLayout(8), data=data, sof=sof, eol=eol)
     xs = np.concatenate([np.append(f[:, 0], 0) for f in feats])
     ys = np.concatenate([np.append(f[:, 1], 0) for f in feats])
     eof = np.concatenate([np.append(np.zeros(len(f), int), 1) for f in feats])
@@ -128,8 +128,9 @@ async def _run(dut):
     compare_values("skipped", skipped, int(dut.skipped.value))
     compare_values("stale", stale, int(dut.stale.value))
     compare_values("matched", pos, int(dut.matched.value))
-    compare_values("overflow", sum(len(f) for f in feats) - sum(len(f) for f in kept), int(dut.overflow.value))
-    compare_values("pairs matched + skipped by the frame store", n_pairs, len(done) + int(dut.store_skipped.value))
+    compare_values("overflow", sum(map(len, feats)) - sum(map(len, kept)), int(dut.overflow.value))
+    compare_values("pairs matched + skipped by the frame store", n_pairs,
+                   len(done) + int(dut.store_skipped.value))
     if cfg.get("expect_stale"):
         assert stale > 0, "no frame's features went stale: the test tests nothing"
     n_matched_features = int(sum(len(kept[t]) for t in processed)) - skipped
@@ -148,7 +149,8 @@ run_matcher = cocotb.test()(_run)
 
 
 def _sim(sim, size, groups=1, lanes=4, buffer_depth=8192, **cfg):
-    params = {"width": size[0], "height": size[1], "groups": groups, "lanes": lanes, "buffer_depth": buffer_depth}
+    params = {"width": size[0], "height": size[1], "groups": groups, "lanes": lanes,
+              "buffer_depth": buffer_depth}
     runner.run(sim, "matcher_system", "hdl.sim.harness:MatcherSystem", params, "tb.test_matcher_rtl",
                env={"size": size, "buffer_depth": buffer_depth, **cfg}, extra_sources=[ZBT_SRAM])
 

@@ -74,7 +74,8 @@ class MatcherSystem(wiring.Component):
     the :class:`hdl.matcher.Matcher` reading them back (port ``b``), and its features from outside.
 
     Ports are the frame store's pixel input ``i``, the matcher's ``features`` and ``matches``, and
-    the SRAM ``latency``; ``addr_bits`` defaults to the smallest SRAM that holds the 8 slots; status signals of both are brought out (the store's prefixed ``store_``).
+    the SRAM ``latency``; ``addr_bits`` defaults to the smallest SRAM that holds the 8 slots; status
+    signals of both are brought out (the store's prefixed ``store_``).
     """
 
     def __init__(self, width, height, groups=1, lanes=4, buffer_depth=8192, addr_bits=None):

@@ -14,7 +14,8 @@ def add_arguments(parser):
     parser.add_argument("frame_b", metavar="FRAME_B", help="frame k+1, same size")
     parser.add_argument("--threshold", type=int, default=1, help="Harris minimum strength (default: 1)")
     parser.add_argument("--backend", choices=BACKENDS, default="model",
-                        help="golden models (default) or the RTL of Harris and the correlator under a simulator")
+                        help="golden models (default) or the RTL of Harris and the correlator "
+                             "under a simulator")
     parser.add_argument("--groups", type=int, default=4, help="RTL: processing-element groups (default 4)")
     parser.add_argument("--lanes", type=int, choices=(4, 8, 16), default=16,
                         help="RTL: template positions per group and cycle (default 16)")
@@ -33,7 +34,8 @@ def run(args):
         raise CommandError("--groups must be at least 1")
     a, b = load_gray(args.frame_a), load_gray(args.frame_b)
     if a.shape != b.shape:
-        raise CommandError(f"the frames differ in size: {a.shape[1]}x{a.shape[0]} and {b.shape[1]}x{b.shape[0]}")
+        raise CommandError(f"the frames differ in size: {a.shape[1]}x{a.shape[0]} and "
+                           f"{b.shape[1]}x{b.shape[0]}")
     h, w = a.shape
     if not (matcher.SW <= w <= MAX_WIDTH and matcher.SH <= h <= MAX_HEIGHT):
         raise CommandError(f"frames are {w}x{h}; the correlator takes {matcher.SW}..{MAX_WIDTH} x "
@@ -49,7 +51,8 @@ def run(args):
 
         cfg = {"size": [w, h], "nms": True, "threshold": args.threshold, "pattern": "none", "seed": 1}
         detected = run_rtl(args.backend, "harris", "hdl.harris:Harris",
-                           {"width": w, "height": h, "nms": True, "fifo_depth": 4096}, "tb.test_harris", [a], cfg)
+                           {"width": w, "height": h, "nms": True, "fifo_depth": 4096}, "tb.test_harris",
+                           [a], cfg)
         xy = [[f["x"], f["y"]] for f in detected["features"]]
         cfg = {"size": [w, h], "features": xy, "pattern": "none", "seed": 1, "latency": 3}
         params = {"width": w, "height": h, "groups": args.groups, "lanes": args.lanes, "buffer_depth": 8192}
@@ -62,11 +65,13 @@ def run(args):
     for p, fx, fy, ok in zip(pairs, x2, y2, valid):
         p.update({"x2_refined": round(float(fx), 4), "y2_refined": round(float(fy), 4), "refined": bool(ok)})
     return {"width": w, "height": h, "backend": args.backend, "threshold": args.threshold,
-            "features": n_features, "skipped": skipped, "overflow": overflow, "count": len(pairs), "pairs": pairs}
+            "features": n_features, "skipped": skipped, "overflow": overflow, "count": len(pairs),
+            "pairs": pairs}
 
 
 def text(result):
-    lines = [f"{result['count']} matches of {result['features']} features in {result['width']}x{result['height']} "
+    lines = [f"{result['count']} matches of {result['features']} features in "
+             f"{result['width']}x{result['height']} "
              f"({result['backend']}; skipped {result['skipped']}, overflow {result['overflow']})",
              f"{'x':>5} {'y':>5} {'x2':>5} {'y2':>5} " + " ".join(f"{k:>8}" for k in QUALITY)
              + f" {'x2_sub':>8} {'y2_sub':>8} ok"]
