@@ -20,6 +20,10 @@ $(VENV)/.installed: pyproject.toml
 
 venv: $(VENV)/.installed
 
+$(VENV)/.synth: $(VENV)/.installed
+	$(VPY) -m pip install -q -e '.[test,synth]'
+	touch $@
+
 ## make test: the whole suite (golden models, software, cocotb on SIM=all|icarus|verilator),
 ## except the full-frame runs under Icarus, which take minutes each
 test: venv
@@ -39,8 +43,12 @@ lint: verilog
 	$(VENV)/bin/ruff check hdl sw tb
 
 ## make bench [BENCH=group]: measured figures, also in build/bench/results.json
-bench: venv
+bench: $(VENV)/.synth
 	$(VPY) -m tb.bench $(BENCH)
+
+## make synth [CORES="a b"]: Yosys synth_xilinx -family xc4v cell counts per core (build/synth/)
+synth: $(VENV)/.synth
+	$(VPY) -m tb.synth $(CORES)
 
 clean:
 	rm -rf build
