@@ -11,6 +11,7 @@ GROUPS = [
     "window",
     "colour",
     "harris",
+    "matcher",
     "sram",
     "sim",
     "ransac",
