@@ -113,6 +113,8 @@ async def _run(dut):
     await streams.run(dut.clk, sources, [sink], timeout=8 * len(pixels) + per_feature + 5000, settle=64,
                       until=all_pairs_accounted)
     got = unpack(MatchLayout(), sink.words)
+    if cfg.get("corrupt") and len(sink.words):
+        got["second"][len(sink.words) // 2] ^= 1
     fields = [n for n in matcher.PAIR_DTYPE.names]
 
     pos, skipped, processed = 0, 0, []
@@ -181,6 +183,11 @@ def test_rtl_features_of_skipped_pairs_are_discarded(sim):
     the frames it skipped are discarded as stale when a later pair is taken."""
     _sim(sim, SMALL, 1, 4, frames=5, max_features=5, pattern="light", consumer="heavy",
          expect_stale=True, seed=83)
+
+
+def test_scoreboard_catches_a_corrupted_match(sim):
+    with pytest.raises(AssertionError, match="failed"):
+        _sim(sim, SMALL, 1, 4, frames=2, max_features=3, pattern="none", seed=85, corrupt=True)
 
 
 @pytest.mark.long
