@@ -61,7 +61,8 @@ class Matcher(wiring.Component):
         Reads through a port of :class:`hdl.sram.SRAMController`.
     matches : Out(stream.Signature(MatchLayout()))
     done : Out(1)
-        Pulse (interrupt): the matches of frame ``template_frame`` are complete.
+        Pulse (interrupt), the cycle after ``pair_done``: the matches of frame ``template_frame``
+        are complete, and ``template_frame`` and ``frame_matches`` describe them.
     template_frame, frame_matches : Out(16)
         The frame whose features were matched last, and its number of matches.
     matched, skipped, stale, overflow : Out(32)
@@ -194,8 +195,10 @@ class Matcher(wiring.Component):
             self.pair.ready.eq(fsm.ongoing("IDLE")),
             fifo.r_en.eq(scan & (stale_now | skip_now | take_now)),
             req.valid.eq(fsm.ongoing("FETCH")),
-            self.pair_done.eq(fsm.ongoing("DRAIN") & all_idle), self.done.eq(self.pair_done),
+            self.pair_done.eq(fsm.ongoing("DRAIN") & all_idle),
         ]
+        # One cycle after pair_done, so that template_frame and frame_matches are already updated.
+        m.d.sync += self.done.eq(self.pair_done)
         m.d.comb += [grp.start.eq(fsm.ongoing("START") & (nxt == j)) for j, grp in enumerate(grps)]
 
         # Matches leave in dispatch order, one group after the other.
@@ -205,7 +208,7 @@ class Matcher(wiring.Component):
         with m.If(matches.valid & matches.ready):
             m.d.sync += [out.eq(Mux(out == G - 1, 0, out + 1)), self.matched.eq(self.matched + 1),
                          frame_count.eq(frame_count + 1)]
-        with m.If(self.done):
+        with m.If(self.pair_done):
             m.d.sync += frame_count.eq(0)
         return m
 

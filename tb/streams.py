@@ -45,14 +45,16 @@ def pauses(pattern, cycles, seed):
 class Source:
     """Drives ``<name>__valid``/``__payload`` from a list of packed words, honouring ``__ready``.
 
-    Pauses start only between words: an offered word stays on the bus until it is taken.
+    Pauses start only between words: an offered word stays on the bus until it is taken. ``gate``,
+    if given, is called with the index of the next word and holds it back while it returns false
+    (e.g. a frame's feature records until that frame's pixels have been sent).
     """
 
-    def __init__(self, dut, name, words, pause):
+    def __init__(self, dut, name, words, pause, gate=None):
         self.valid = getattr(dut, f"{name}__valid")
         self.ready = getattr(dut, f"{name}__ready")
         self.payload = getattr(dut, f"{name}__payload")
-        self.words, self.pause = list(words), pause
+        self.words, self.pause, self.gate = list(words), pause, gate
         self.sent, self._driving, self._taken = 0, False, False
         self.first = None                   # cycle of the first transfer
         self.cycles = []                    # cycle of every transfer
@@ -72,7 +74,8 @@ class Source:
     def drive(self, cycle):
         if self._driving and not self._taken:
             return                      # a stream may not withdraw or change an offered word
-        drive = self.sent < len(self.words) and not self.pause[cycle % len(self.pause)]
+        drive = (self.sent < len(self.words) and not self.pause[cycle % len(self.pause)]
+                 and (self.gate is None or self.gate(self.sent)))
         if drive:
             self.payload.value = self.words[self.sent]
         if drive != self._driving:

@@ -22,24 +22,23 @@ def scenario(cfg):
     """The frames and the features of each frame a configuration describes.
 
     Frames are crops of one larger image moving by ``shift`` per frame (inside the search range),
-    with noise added. Features are the Harris model's (at most ``max_features`` per frame, strongest
-    kept in raster order), or with ``random_features`` that many random positions anywhere in (and
-    some outside) the frame plus its four corners. The last frame has none: no pair would use them,
-    and the testbench sends every feature long before the pairs are matched, so they would only
-    take buffer room.
+    with uniform noise of ±``noise`` added (0: exact copies, so periodic images give tied SSDs).
+    Features are the Harris model's (at most ``max_features`` per frame, strongest kept in raster
+    order), or with ``random_features`` that many random positions anywhere in (and some outside)
+    the frame plus its four corners. The last frame has none: no pair would use them.
     """
     w, h = cfg["size"]
     if "frame_file" in cfg:                      # `heliovision match --backend`: the user's frames
         frames = list(np.load(cfg["frame_file"]))
         return frames, [np.array(cfg["features"], np.int64).reshape(-1, 2), np.zeros((0, 2), np.int64)]
     rng = np.random.default_rng(cfg["seed"])
-    n, (dx, dy) = cfg["frames"], cfg.get("shift", [3, -2])
+    n, (dx, dy), noise = cfg["frames"], cfg.get("shift", [3, -2]), cfg.get("noise", 3)
     margin = 2 + (n - 1) * max(abs(dx), abs(dy))
     big = images.make(cfg.get("kind", "texture"), h + 2 * margin, w + 2 * margin, cfg["seed"]).astype(int)
     frames = []
     for j in range(n):
         crop = big[margin - j * dy:margin - j * dy + h, margin - j * dx:margin - j * dx + w]
-        frames.append(np.clip(crop + rng.integers(-3, 4, crop.shape), 0, 255).astype(np.uint8))
+        frames.append(np.clip(crop + rng.integers(-noise, noise + 1, crop.shape), 0, 255).astype(np.uint8))
     feats = []
     for frame in frames[:-1]:
         if cfg.get("random_features"):
@@ -62,7 +61,7 @@ def expected_matches(frames, feats, t):
 
 
 async def _run(dut):
-    from cocotb.triggers import ClockCycles, RisingEdge
+    from cocotb.triggers import ReadOnly, RisingEdge
 
     from hdl.harris import FeatureRecord
     from hdl.pixel import PixelLayout
@@ -75,10 +74,15 @@ async def _run(dut):
     cfg = config()
     frames, feats = scenario(cfg)
     depth = cfg.get("buffer_depth", 8192)
-    if cfg.get("overflow"):                      # all of frame 0's features arrive before its pair
-        kept = [feats[0][:depth], *feats[1:]]
+    # As from the detector, a frame's features arrive after its pixels; with `late_features`, only
+    # after the next frame's, once their pair is on offer, so the matcher must wait for them.
+    late = int(cfg.get("late_features", False))
+    if late:
+        kept = feats                             # the buffer empties as they arrive: nothing is lost
     else:
-        kept = feats
+        # All of a frame's features are buffered before its pair is taken: the first `depth` stay.
+        before = np.cumsum([0] + [len(f) for f in feats])
+        kept = [f[:max(0, depth - b)] for f, b in zip(feats, before)]
     tb = CoreTB(dut, cfg["pattern"], cfg["seed"], sources=("i", "features"), sinks=("matches",))
     latency = cfg.get("latency") or int(np.random.default_rng(cfg["seed"]).integers(1, 5))
     dut.latency.value = latency
@@ -89,7 +93,7 @@ async def _run(dut):
     async def watch_done():
         while True:
             await RisingEdge(dut.done)
-            await ClockCycles(dut.clk, 2)
+            await ReadOnly()                     # the status must describe the frame during the pulse
             done.append((int(dut.template_frame.value), int(dut.frame_matches.value)))
 
     cocotb.start_soon(watch_done())
@@ -106,8 +110,15 @@ async def _run(dut):
         """every pair matched or skipped by the frame store"""
         return len(done) + int(dut.store_skipped.value) >= n_pairs
 
-    sources = [streams.Source(dut, "i", pixels, tb._pause(1, 4093)),
-               streams.Source(dut, "features", records, tb._pause(2, 4093))]
+    w, h = cfg["size"]
+    record_frame = np.concatenate([[j] * (len(f) + 1) for j, f in enumerate(feats)])
+    pixel_src = streams.Source(dut, "i", pixels, tb._pause(1, 4093))
+
+    def frame_sent(k):
+        """the frame of feature record k has been sent (or the next one, with late_features)"""
+        return pixel_src.sent >= min(len(frames), record_frame[k] + 1 + late) * w * h
+
+    sources = [pixel_src, streams.Source(dut, "features", records, tb._pause(2, 4093), gate=frame_sent)]
     sink = streams.Sink(dut, "matches", tb._pause(3, 4093, cfg.get("consumer")), 0)
     per_feature = 4200 * len(frames) * max(len(f) for f in feats) + 1
     await streams.run(dut.clk, sources, [sink], timeout=8 * len(pixels) + per_feature + 5000, settle=64,
@@ -137,7 +148,7 @@ async def _run(dut):
         assert stale > 0, "no frame's features went stale: the test tests nothing"
     n_matched_features = int(sum(len(kept[t]) for t in processed)) - skipped
     assert n_matched_features >= cfg.get("min_features", 0), f"only {n_matched_features} features matched"
-    if cfg.get("overflow"):
+    if cfg.get("expect_overflow"):
         assert int(dut.overflow.value) > 0, "the buffer did not overflow: the test tests nothing"
     tb.cycles, tb.latency = sink.last - sources[0].cycles[-1] if sink.words else 0, latency
     report(tb, features=n_matched_features, matches=pos)
@@ -162,11 +173,20 @@ def _sim(sim, size, groups=1, lanes=4, buffer_depth=8192, **cfg):
 SMALL = [70, 40]
 
 
-@pytest.mark.parametrize("lanes,groups,depth,pattern", [(4, 1, 8192, "random"), (8, 2, 16, "bursty"),
-                                                        (16, 3, 8192, "none")])
-def test_rtl_textured_pairs(sim, lanes, groups, depth, pattern):
-    """Three frames moving by (3, −2): both pairs, every group organisation, back-pressure."""
-    _sim(sim, SMALL, groups, lanes, depth, frames=3, max_features=8, pattern=pattern, seed=71 + lanes)
+@pytest.mark.parametrize("lanes,groups,depth,pattern,latency", [
+    (4, 1, 8192, "random", 4), (8, 2, 16, "bursty", 2), (16, 3, 8192, "none", 1)])
+def test_rtl_textured_pairs(sim, lanes, groups, depth, pattern, latency):
+    """Three frames moving by (3, −2): both pairs, every group organisation, back-pressure, each
+    SRAM latency."""
+    _sim(sim, SMALL, groups, lanes, depth, frames=3, max_features=8, pattern=pattern, latency=latency,
+         seed=71 + lanes)
+
+
+def test_rtl_ties_and_late_features(sim):
+    """A checkerboard copied exactly: every feature has many equal minima (the first in raster order
+    wins), and each frame's features arrive only after its pair is on offer."""
+    _sim(sim, SMALL, 2, 8, 16, frames=3, kind="checkerboard", noise=0, shift=[0, 0], max_features=8,
+         late_features=True, pattern="random", latency=3, seed=86)
 
 
 def test_rtl_features_at_borders_and_corners(sim):
@@ -174,8 +194,14 @@ def test_rtl_features_at_borders_and_corners(sim):
     _sim(sim, SMALL, 2, 8, 16, frames=2, kind="noise", random_features=9, pattern="random", seed=81)
 
 
+def test_rtl_wide_frame(sim):
+    """1021 × 48: a width of 1 modulo 4, x up to the feature word's limit, search areas clamped on
+    either side and centred in between."""
+    _sim(sim, [1021, 48], 2, 16, frames=2, kind="texture", random_features=40, pattern="light", seed=87)
+
+
 def test_rtl_buffer_overflow_is_counted(sim):
-    _sim(sim, SMALL, 2, 8, 16, frames=2, random_features=33, overflow=True, pattern="light", seed=82)
+    _sim(sim, SMALL, 2, 8, 16, frames=2, random_features=33, expect_overflow=True, pattern="light", seed=82)
 
 
 def test_rtl_features_of_skipped_pairs_are_discarded(sim):
