@@ -145,12 +145,14 @@ class SSDGroup(wiring.Component):
             for c in range(T):
                 a, b = seg.word_select(ln + c, 8), t_rd.data.word_select(c, 8)
                 diff = Mux(a > b, a - b, b - a)[:8]
-                m.d.sync += sq[ln][c].eq(diff * diff)
+                with m.If(s1[0]):            # idle stages hold still: less switching (and simulating)
+                    m.d.sync += sq[ln][c].eq(diff * diff)
         s2 = [delayed(f"s2_{n}", val) for n, val in zip(("valid", "v", "g", "r"), s1)]
         # Stage 2: one template row's contribution per lane.
         row_sum = [Signal(19, name=f"row_sum_{ln}") for ln in range(L)]
         for ln in range(L):
-            m.d.sync += row_sum[ln].eq(sum(sq[ln]))
+            with m.If(s2[0]):
+                m.d.sync += row_sum[ln].eq(sum(sq[ln]))
         s3_valid, s3_v, s3_g, s3_r = (delayed(f"s3_{n}", val) for n, val in zip(("valid", "v", "g", "r"), s2))
         # Stage 3: accumulate over the template rows; after row 7 the lane's SSD is complete.
         acc = [Signal(SSD_BITS, name=f"acc_{ln}") for ln in range(L)]

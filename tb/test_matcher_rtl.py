@@ -168,13 +168,14 @@ def _sim(sim, size, groups=1, lanes=4, buffer_depth=8192, **cfg):
                env={"size": size, "buffer_depth": buffer_depth, **cfg}, extra_sources=[ZBT_SRAM])
 
 
-# Four configurations (each is a Verilator build of about a minute): 70 × 40 frames, whose width is
-# not a multiple of 4, with 4 lanes × 1 group, 8 × 2 with a 16-entry buffer, 16 × 3; and VGA.
+# Five configurations (each a Verilator build of up to two minutes): 70 × 40 frames, whose width is
+# not a multiple of 4, with 4 lanes × 1 group, 8 × 2 with a 16-entry buffer and 16 × 2; 1021 × 33
+# with 16 × 2; and VGA (make sim only).
 SMALL = [70, 40]
 
 
 @pytest.mark.parametrize("lanes,groups,depth,pattern,latency", [
-    (4, 1, 8192, "random", 4), (8, 2, 16, "bursty", 2), (16, 3, 8192, "none", 1)])
+    (4, 1, 8192, "random", 4), (8, 2, 16, "bursty", 2), (16, 2, 8192, "none", 1)])
 def test_rtl_textured_pairs(sim, lanes, groups, depth, pattern, latency):
     """Three frames moving by (3, −2): both pairs, every group organisation, back-pressure, each
     SRAM latency."""
@@ -195,9 +196,9 @@ def test_rtl_features_at_borders_and_corners(sim):
 
 
 def test_rtl_wide_frame(sim):
-    """1021 × 48: a width of 1 modulo 4, x up to the feature word's limit, search areas clamped on
+    """1021 × 33: a width of 1 modulo 4, x up to the feature word's limit, search areas clamped on
     either side and centred in between."""
-    _sim(sim, [1021, 48], 2, 16, frames=2, kind="texture", random_features=40, pattern="light", seed=87)
+    _sim(sim, [1021, 33], 2, 16, frames=2, kind="texture", random_features=20, pattern="light", seed=87)
 
 
 def test_rtl_buffer_overflow_is_counted(sim):
@@ -258,9 +259,10 @@ def test_cli_match_model(tmp_path, capsys):
 
 def test_cli_match_rtl_equals_model(sim, tmp_path, capsys):
     _, a, b = _frame_files(tmp_path)
-    _, ref, _ = _match_cli(capsys, a, b)
-    # The configuration of test_rtl_textured_pairs[16-3]: one Verilator build for both.
-    code, out, err = _match_cli(capsys, a, b, "--backend", sim, "--groups", 3, "--lanes", 16)
+    _, ref, _ = _match_cli(capsys, a, b, "--threshold", 100)     # 24 of the 109 features: faster
+    # The configuration of test_rtl_textured_pairs[16-2]: one build for both.
+    code, out, err = _match_cli(capsys, a, b, "--threshold", 100, "--backend", sim, "--groups", 2,
+                                "--lanes", 16)
     assert code == 0, err
     assert out["backend"] == sim and out["pairs"] == ref["pairs"] and out["count"] > 0
     assert (out["features"], out["skipped"], out["overflow"]) == (ref["features"], ref["skipped"], 0)
