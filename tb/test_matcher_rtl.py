@@ -56,8 +56,8 @@ def scenario(cfg):
 
 
 def expected_matches(frames, feats, t):
-    out, skipped = matcher.match(frames[t], frames[t + 1], {"x": feats[t][:, 0], "y": feats[t][:, 1]})
-    return out, skipped
+    """The model's ``(pairs, skipped)`` for the features of frame ``t`` matched into ``t + 1``."""
+    return matcher.match(frames[t], frames[t + 1], {"x": feats[t][:, 0], "y": feats[t][:, 1]})
 
 
 async def _run(dut):
@@ -126,7 +126,7 @@ async def _run(dut):
     got = unpack(MatchLayout(), sink.words)
     if cfg.get("corrupt") and len(sink.words):
         got["second"][len(sink.words) // 2] ^= 1
-    fields = [n for n in matcher.PAIR_DTYPE.names]
+    fields = list(matcher.PAIR_DTYPE.names)
 
     pos, skipped, processed = 0, 0, []
     for t, count in done:
