@@ -13,7 +13,6 @@ from hdl.model.matcher import NEIGHBOURS, NU, NV, SH, SSD_BITS, SSD_NONE, SW, T_
 
 WORDS_PER_ROW = SW // 4          # 16 SRAM words per search-area row
 TEMPLATE_WORDS = 3               # an 8-pixel template row spans at most 3 words
-LOAD_WORDS = T * TEMPLATE_WORDS + SH * WORDS_PER_ROW     # 24 + 512 reads per feature
 
 
 class JobLayout(data.StructLayout):
