@@ -4,10 +4,10 @@ from amaranth import Cat, Module, Mux
 from amaranth.lib import data, wiring
 from amaranth.lib.wiring import In, Out
 
-from hdl.hsv import HSVLayout
-from hdl.model.colour_class import FIELDS, MAX_CLASSES
-from hdl.pipeline import Pipeline
-from hdl.pixel import pixel_stream
+from heliovision.hdl.hsv import HSVLayout
+from heliovision.hdl.model.colour_class import FIELDS, MAX_CLASSES
+from heliovision.hdl.pipeline import Pipeline
+from heliovision.hdl.pixel import pixel_stream
 
 
 class ThresholdLayout(data.StructLayout):
@@ -39,7 +39,7 @@ class ColourClassifier(wiring.Component):
 
     Bit k of the output is set when class k is enabled and the pixel lies in its box. Thresholds
     and enables are sampled on every pixel; change them between frames. The pipeline stalls as a
-    whole (:class:`hdl.pipeline.Pipeline`); markers pass through unchanged.
+    whole (:class:`heliovision.hdl.pipeline.Pipeline`); markers pass through unchanged.
 
     Attributes
     ----------

@@ -4,11 +4,11 @@ from amaranth import Module
 from amaranth.lib import stream, wiring
 from amaranth.lib.wiring import In, Out
 
-from hdl.colour_class import ColourClassifier, classify, thresholds_port
-from hdl.hsv import HSVLayout, RGBToHSV, rgb_to_hsv
-from hdl.model.colour_class import MAX_CLASSES
-from hdl.pixel import RGBLayout, pixel_stream
-from hdl.streak import StreakLayout, find_streaks
+from heliovision.hdl.colour_class import ColourClassifier, classify, thresholds_port
+from heliovision.hdl.hsv import HSVLayout, RGBToHSV, rgb_to_hsv
+from heliovision.hdl.model.colour_class import MAX_CLASSES
+from heliovision.hdl.pixel import RGBLayout, pixel_stream
+from heliovision.hdl.streak import StreakLayout, find_streaks
 
 STATUS = ("frames", "frame_errors", "dropped", "error", "count", "overflow")
 

@@ -1,17 +1,17 @@
 """Every core with the parameters ``make verilog`` and ``make lint`` build it with."""
 
-from hdl.colour_class import ColourClassifier
-from hdl.colour_pipeline import ColourPipeline
-from hdl.frame_store import FrameStore
-from hdl.harris import Harris
-from hdl.hsv import RGBToHSV
-from hdl.matcher import Matcher
-from hdl.rank import RankTransform
-from hdl.rgb2gray import RGBToGray
-from hdl.sram import SRAMController
-from hdl.ssd_group import SSDGroup
-from hdl.streak import StreakFinder
-from hdl.window import WindowGenerator
+from heliovision.hdl.colour_class import ColourClassifier
+from heliovision.hdl.colour_pipeline import ColourPipeline
+from heliovision.hdl.frame_store import FrameStore
+from heliovision.hdl.harris import Harris
+from heliovision.hdl.hsv import RGBToHSV
+from heliovision.hdl.matcher import Matcher
+from heliovision.hdl.rank import RankTransform
+from heliovision.hdl.rgb2gray import RGBToGray
+from heliovision.hdl.sram import SRAMController
+from heliovision.hdl.ssd_group import SSDGroup
+from heliovision.hdl.streak import StreakFinder
+from heliovision.hdl.window import WindowGenerator
 
 #: name → factory of the component at its default (paper) parameters.
 CORES = {

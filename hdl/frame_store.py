@@ -4,10 +4,10 @@ from amaranth import Const, Module, Mux, Signal
 from amaranth.lib import data, stream, wiring
 from amaranth.lib.wiring import In, Out
 
-from hdl.framing import FramingCheck
-from hdl.model.frame_store import slot_geometry
-from hdl.pixel import check_geometry, pixel_stream
-from hdl.sram import ADDR_BITS, SRAMRequest
+from heliovision.hdl.framing import FramingCheck
+from heliovision.hdl.model.frame_store import slot_geometry
+from heliovision.hdl.pixel import check_geometry, pixel_stream
+from heliovision.hdl.sram import ADDR_BITS, SRAMRequest
 
 
 class PairLayout(data.StructLayout):
@@ -40,7 +40,7 @@ class FrameStore(wiring.Component):
     ----------
     i : In(pixel_stream(8))
     mem : Out(stream.Signature(SRAMRequest()))
-        Write requests for the ``req`` stream of an :class:`hdl.sram.SRAMController` port.
+        Write requests for the ``req`` stream of an :class:`heliovision.hdl.sram.SRAMController` port.
     pair : Out(stream.Signature(PairLayout()))
     pair_done : In(1)
         Pulse: the matcher has finished with the pair it took last; its slots are released.

@@ -9,7 +9,7 @@ class FramingCheck:
     Parameters
     ----------
     m : Module
-    i : stream interface carrying a :class:`hdl.pixel.PixelLayout` payload
+    i : stream interface carrying a :class:`heliovision.hdl.pixel.PixelLayout` payload
     width : int
     active : Value
         The core is taking pixels of a frame (false while it flushes or finishes one).

@@ -9,10 +9,10 @@ from amaranth.lib import data, stream, wiring
 from amaranth.lib.fifo import SyncFIFOBuffered
 from amaranth.lib.wiring import In, Out, connect
 
-from hdl.model import harris as spec
-from hdl.pipeline import Pipeline
-from hdl.pixel import check_geometry, pixel_stream
-from hdl.window import WindowGenerator, WindowLayout
+from heliovision.hdl.model import harris as spec
+from heliovision.hdl.pipeline import Pipeline
+from heliovision.hdl.pixel import check_geometry, pixel_stream
+from heliovision.hdl.window import WindowGenerator, WindowLayout
 
 
 class ProductLayout(data.StructLayout):

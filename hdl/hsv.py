@@ -5,9 +5,9 @@ from amaranth.lib import data, wiring
 from amaranth.lib.memory import Memory
 from amaranth.lib.wiring import In, Out
 
-from hdl.model.hsv import HUE_TABLE, SAT_TABLE, SHIFT
-from hdl.pipeline import Pipeline
-from hdl.pixel import RGBLayout, pixel_stream
+from heliovision.hdl.model.hsv import HUE_TABLE, SAT_TABLE, SHIFT
+from heliovision.hdl.pipeline import Pipeline
+from heliovision.hdl.pixel import RGBLayout, pixel_stream
 
 
 class HSVLayout(data.StructLayout):
@@ -23,7 +23,7 @@ class RGBToHSV(wiring.Component):
     Saturation and hue are products with reciprocals read from two 256-entry ROMs
     (``lib.memory``, synchronous read). Stages: (1) max, min, which channel is the max;
     (2) difference, hue numerator, ROM reads; (3) products; (4) rounding; (5) hue wrap and output
-    register. The whole pipeline stalls when ``o`` is not ready (:class:`hdl.pipeline.Pipeline`).
+    register. The whole pipeline stalls when ``o`` is not ready (:class:`heliovision.hdl.pipeline.Pipeline`).
     Markers pass through unchanged.
 
     Attributes

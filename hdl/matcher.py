@@ -8,13 +8,13 @@ from amaranth.lib import data, stream, wiring
 from amaranth.lib.fifo import SyncFIFOBuffered
 from amaranth.lib.wiring import In, Out
 
-from hdl.frame_store import PairLayout
-from hdl.harris import FeatureRecord
-from hdl.model.frame_store import slot_geometry
-from hdl.model.matcher import SH, SW, T_OFF, T
-from hdl.pixel import check_geometry
-from hdl.sram import ADDR_BITS, client_port
-from hdl.ssd_group import TEMPLATE_WORDS, WORDS_PER_ROW, JobLayout, MatchLayout, SSDGroup
+from heliovision.hdl.frame_store import PairLayout
+from heliovision.hdl.harris import FeatureRecord
+from heliovision.hdl.model.frame_store import slot_geometry
+from heliovision.hdl.model.matcher import SH, SW, T_OFF, T
+from heliovision.hdl.pixel import check_geometry
+from heliovision.hdl.sram import ADDR_BITS, client_port
+from heliovision.hdl.ssd_group import TEMPLATE_WORDS, WORDS_PER_ROW, JobLayout, MatchLayout, SSDGroup
 
 
 class BufferEntry(data.StructLayout):
@@ -54,11 +54,11 @@ class Matcher(wiring.Component):
     features : In(stream.Signature(FeatureRecord()))
         Harris features; always ready.
     pair : In(stream.Signature(PairLayout()))
-        Frame pairs from :class:`hdl.frame_store.FrameStore`.
+        Frame pairs from :class:`heliovision.hdl.frame_store.FrameStore`.
     pair_done : Out(1)
         Pulse: the pair taken last is finished; the frame store may reuse its slots.
     mem : Out(client_port())
-        Reads through a port of :class:`hdl.sram.SRAMController`.
+        Reads through a port of :class:`heliovision.hdl.sram.SRAMController`.
     matches : Out(stream.Signature(MatchLayout()))
     done : Out(1)
         Pulse (interrupt), the cycle after ``pair_done``: the matches of frame ``template_frame``

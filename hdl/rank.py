@@ -4,10 +4,10 @@ from amaranth import Cat, Module
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out, connect
 
-from hdl.model.rank import RANK_BITS, N
-from hdl.pipeline import Pipeline
-from hdl.pixel import check_geometry, pixel_stream
-from hdl.window import WindowGenerator
+from heliovision.hdl.model.rank import RANK_BITS, N
+from heliovision.hdl.pipeline import Pipeline
+from heliovision.hdl.pixel import check_geometry, pixel_stream
+from heliovision.hdl.window import WindowGenerator
 
 
 class RankTransform(wiring.Component):

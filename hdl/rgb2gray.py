@@ -4,9 +4,9 @@ from amaranth import Module
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
-from hdl.model.rgb2gray import WEIGHTS
-from hdl.pipeline import Pipeline
-from hdl.pixel import RGBLayout, pixel_stream
+from heliovision.hdl.model.rgb2gray import WEIGHTS
+from heliovision.hdl.pipeline import Pipeline
+from heliovision.hdl.pixel import RGBLayout, pixel_stream
 
 
 class RGBToGray(wiring.Component):

@@ -6,8 +6,8 @@ from amaranth.lib.fifo import SyncFIFOBuffered
 from amaranth.lib.wiring import In, Out
 from amaranth.utils import ceil_log2
 
-from hdl.model.colour_class import MAX_CLASSES
-from hdl.pixel import check_geometry, pixel_stream
+from heliovision.hdl.model.colour_class import MAX_CLASSES
+from heliovision.hdl.pixel import check_geometry, pixel_stream
 
 
 class StreakLayout(data.StructLayout):

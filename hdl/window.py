@@ -5,9 +5,9 @@ from amaranth.lib import data, stream, wiring
 from amaranth.lib.memory import Memory
 from amaranth.lib.wiring import In, Out
 
-from hdl.framing import FramingCheck
-from hdl.model.window import window_latency
-from hdl.pixel import check_geometry, pixel_stream
+from heliovision.hdl.framing import FramingCheck
+from heliovision.hdl.model.window import window_latency
+from heliovision.hdl.pixel import check_geometry, pixel_stream
 
 
 class WindowLayout(data.StructLayout):

@@ -65,7 +65,7 @@ class DriftReport:
 
     @classmethod
     def from_result(cls, result):
-        """Report of a :class:`sw.similarity.SimilarityResult`."""
+        """Report of a :class:`heliovision.sw.similarity.SimilarityResult`."""
         sim = result.similarity
         numbers = (sim.scale, sim.theta, sim.tx, sim.ty) if result.valid else (0.0,) * 4
         return cls(result.valid, *numbers, min(result.inlier_count, 0xFFFF), min(result.matches, 0xFFFF))
@@ -97,7 +97,7 @@ class TargetReport:
 
     @classmethod
     def from_estimate(cls, estimate):
-        """Report of a :class:`sw.target.TargetEstimate` (positions not yet known are sent as 0)."""
+        """Report of a :class:`heliovision.sw.target.TargetEstimate` (positions not yet known are sent as 0)."""
         status = cls.STATUS_CODES[estimate.status["red"]] | cls.STATUS_CODES[estimate.status["cyan"]] << 2
         sim = estimate.similarity
         numbers = (sim.scale, sim.theta, sim.tx, sim.ty) if estimate.valid else (0.0,) * 4

@@ -20,7 +20,7 @@ BACKENDS = ("model", "icarus", "verilator")
 def bench_module(name, sim):
     """Import ``tb.<name>`` from the checkout next to ``sw/``; CommandError when it is not there or
     the simulator is missing."""
-    from sw.cli import CommandError
+    from heliovision.sw.cli import CommandError
 
     checkout = pathlib.Path(__file__).resolve().parent.parent
     if (checkout / "tb" / "runner.py").exists() and str(checkout) not in sys.path:
@@ -59,7 +59,7 @@ def run_rtl(sim, core, factory, params, test_module, frames, cfg, extra_sources=
 
     ``extra_sources``: hand-written Verilog the top level needs (``hdl/sim/``, e.g. the SRAM model).
     """
-    from sw.cli import CommandError
+    from heliovision.sw.cli import CommandError
 
     runner = bench_module("runner", sim)
     with tempfile.TemporaryDirectory() as tmp:

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from sw.undistort import RadialModel
+from heliovision.sw.undistort import RadialModel
 
 # Detection runs on images no larger than this (pixels, longer side); corners are then refined at
 # full resolution. Phone photos are several thousand pixels wide and the detectors slow down badly.

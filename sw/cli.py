@@ -9,7 +9,7 @@ import importlib
 import json
 import sys
 
-from sw.commands import COMMANDS
+from heliovision.sw.commands import COMMANDS
 
 
 class CommandError(Exception):
@@ -37,7 +37,7 @@ def _parser():
     parser = argparse.ArgumentParser(prog="heliovision", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMANDS:
-        module = importlib.import_module(f"sw.commands.{name}")
+        module = importlib.import_module(f"heliovision.sw.commands.{name}")
         p = sub.add_parser(module.NAME, help=module.HELP, description=module.HELP)
         module.add_arguments(p)
         p.add_argument("--json", action="store_true", help="print one JSON object on stdout")

@@ -48,7 +48,7 @@ changes by less than 0.001 px.
 
 import numpy as np
 
-from hdl.model.matcher import NEIGHBOURS, SSD_NONE
+from heliovision.hdl.model.matcher import NEIGHBOURS, SSD_NONE
 
 MAX_OFFSET = 0.5    # px per axis: bounds the step where G is nearly singular (an edge, not a corner)
 
@@ -89,7 +89,7 @@ def refine(pairs, max_ratio=0.8):
     Parameters
     ----------
     pairs : numpy.ndarray
-        Correlator output, :data:`hdl.model.matcher.PAIR_DTYPE`.
+        Correlator output, :data:`heliovision.hdl.model.matcher.PAIR_DTYPE`.
     max_ratio : float
         A match is ambiguous unless its SSD is below ``max_ratio`` times the second best.
 

@@ -5,9 +5,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sw.kalman import DotFilter
-from sw.similarity import Similarity, two_point_similarity
-from sw.sort import OutlierGate
+from heliovision.sw.kalman import DotFilter
+from heliovision.sw.similarity import Similarity, two_point_similarity
+from heliovision.sw.sort import OutlierGate
 
 DOTS = ("red", "cyan")
 
@@ -83,7 +83,7 @@ class TargetTracker:
         Measurement variance (pixels²) for an accepted location and for one SORT calls an outlier;
         the large value makes the filter trust the outlier little without dropping the track.
     window, n_sigma, min_band :
-        SORT parameters, see :class:`sw.sort.OutlierGate`.
+        SORT parameters, see :class:`heliovision.sw.sort.OutlierGate`.
     borrow : {"frame", "eq16"}
         How a dot that is missing or an outlier moves when the other dot is trusted. ``"eq16"``: by
         the other dot's Eq. (15) velocity at frame j-1, as the paper. ``"frame"`` (default): by the

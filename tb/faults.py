@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from hdl.model.pixel import frame_to_transfers
+from heliovision.hdl.model.pixel import frame_to_transfers
 from tb import images
 
 #: Faults :func:`transfers` can inject into a frame.

@@ -95,7 +95,7 @@ def pack(layout, **fields):
 
 def pack_rgb_pixels(rgb, sof, eol):
     """Words of an RGB pixel stream (``PixelLayout(RGBLayout())``) from ``(N, 3)`` pixels and markers."""
-    from hdl.pixel import PixelLayout, RGBLayout
+    from heliovision.hdl.pixel import PixelLayout, RGBLayout
 
     return pack(PixelLayout(RGBLayout()), data__r=rgb[:, 0], data__g=rgb[:, 1], data__b=rgb[:, 2],
                 sof=sof, eol=eol)

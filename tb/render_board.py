@@ -3,7 +3,7 @@
 import cv2
 import numpy as np
 
-from sw.calibration import board_grid
+from heliovision.sw.calibration import board_grid
 
 
 def board_homography(size, board, angle=0.0, tilt=0.0, fill=0.9):

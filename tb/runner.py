@@ -19,7 +19,7 @@ import random
 import sys
 import time
 
-from hdl.verilog import to_verilog
+from heliovision.hdl.verilog import to_verilog
 from tb import simulators
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent

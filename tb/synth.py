@@ -14,14 +14,14 @@ import shutil
 import subprocess
 import sys
 
-from hdl.verilog import to_verilog
+from heliovision.hdl.verilog import to_verilog
 
 OUT = pathlib.Path("build/synth")
 
 
 def _targets():
-    from hdl.cores import CORES
-    from hdl.ssd_group import SSDGroup
+    from heliovision.hdl.cores import CORES
+    from heliovision.hdl.ssd_group import SSDGroup
 
     targets = dict(CORES)
     for lanes in (8, 16):                    # the correlator organisations compared in docs/matcher.md

@@ -1,4 +1,4 @@
-"""Autopilot packets (sw.autopilot_link): format, CRC, and a decoder fuzzed with hypothesis."""
+"""Autopilot packets (heliovision.sw.autopilot_link): format, CRC, and a decoder fuzzed with hypothesis."""
 
 import struct
 
@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sw.autopilot_link import (
+from heliovision.sw.autopilot_link import (
     SYNC,
     TYPE_DRIFT,
     TYPE_TARGET,
@@ -17,8 +17,8 @@ from sw.autopilot_link import (
     crc16,
     encode,
 )
-from sw.similarity import estimate_similarity
-from sw.target import TargetTracker
+from heliovision.sw.similarity import estimate_similarity
+from heliovision.sw.target import TargetTracker
 
 f32 = st.floats(-1e6, 1e6, width=32)
 u16 = st.integers(0, 65535)
@@ -132,7 +132,7 @@ def test_reports_from_results():
 
 
 def test_repeated_sequence_is_a_duplicate_not_255_lost():
-    from sw.autopilot_link import DriftReport
+    from heliovision.sw.autopilot_link import DriftReport
 
     report = DriftReport(True, 1.0, 0.0, 0.0, 0.0, 10, 12)
     d = Decoder()
@@ -141,7 +141,7 @@ def test_repeated_sequence_is_a_duplicate_not_255_lost():
 
 
 def test_float_overflow_is_a_value_error():
-    from sw.autopilot_link import DriftReport
+    from heliovision.sw.autopilot_link import DriftReport
 
     with pytest.raises(ValueError, match="out of range"):
         encode(DriftReport(True, 1e39, 0.0, 0.0, 0.0, 10, 12), 0)

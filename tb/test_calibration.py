@@ -1,10 +1,10 @@
-"""Checkerboard calibration of α1..α3 (sw.calibration) on synthetic and rendered distortion."""
+"""Checkerboard calibration of α1..α3 (heliovision.sw.calibration) on synthetic and rendered distortion."""
 
 import numpy as np
 import pytest
 
-from sw.calibration import BoardNotFound, board_grid, calibrate, find_corners
-from sw.undistort import RadialModel
+from heliovision.sw.calibration import BoardNotFound, board_grid, calibrate, find_corners
+from heliovision.sw.undistort import RadialModel
 from tb.render_board import board_homography, render_board, true_corners
 
 BOARD = (9, 6)

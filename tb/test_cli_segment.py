@@ -6,8 +6,8 @@ import cv2
 import numpy as np
 import pytest
 
-from sw.cli import main
-from sw.commands.segment import DEFAULT_CLASSES
+from heliovision.sw.cli import main
+from heliovision.sw.commands.segment import DEFAULT_CLASSES
 from tb import images
 from tb.test_colour_pipeline import opencv_streaks
 

@@ -6,9 +6,9 @@ import cv2
 import numpy as np
 import pytest
 
-from sw.cli import main
-from sw.similarity import Similarity
-from sw.undistort import RadialModel
+from heliovision.sw.cli import main
+from heliovision.sw.similarity import Similarity
+from heliovision.sw.undistort import RadialModel
 from tb.render_board import board_homography, render_board
 
 

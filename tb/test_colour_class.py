@@ -4,9 +4,9 @@ import cv2
 import numpy as np
 import pytest
 
-from hdl.model.colour_class import FIELDS, MAX_CLASSES, classify, threshold_table
-from hdl.model.hsv import rgb2hsv
-from hdl.model.pixel import frame_to_transfers
+from heliovision.hdl.model.colour_class import FIELDS, MAX_CLASSES, classify, threshold_table
+from heliovision.hdl.model.hsv import rgb2hsv
+from heliovision.hdl.model.pixel import frame_to_transfers
 from tb import images, runner
 from tb.scoreboard import compare_frames
 
@@ -26,7 +26,7 @@ TEST_CLASSES = [
 
 def threshold_word(table):
     """The integer the ``thresholds`` port takes for an ``(8, 6)`` threshold table."""
-    from hdl.colour_class import thresholds_port
+    from heliovision.hdl.colour_class import thresholds_port
     from tb.payload import pack
 
     table = np.asarray(table)
@@ -78,8 +78,8 @@ def stimulus(seed):
 
 
 async def _run(dut):
-    from hdl.hsv import HSVLayout
-    from hdl.pixel import PixelLayout
+    from heliovision.hdl.hsv import HSVLayout
+    from heliovision.hdl.pixel import PixelLayout
     from tb.coretb import CoreTB, config
     from tb.payload import pack
 
@@ -112,5 +112,5 @@ except ImportError:  # pragma: no cover - cocotb is a test dependency
 
 @pytest.mark.parametrize("pattern,enable", [("random", (1 << MAX_CLASSES) - 1), ("bursty", 0b10110101)])
 def test_rtl_matches_model(sim, pattern, enable):
-    runner.run(sim, "colour_class", "hdl.colour_class:ColourClassifier", {}, "tb.test_colour_class",
+    runner.run(sim, "colour_class", "heliovision.hdl.colour_class:ColourClassifier", {}, "tb.test_colour_class",
                env={"pattern": pattern, "enable": enable, "seed": 31})

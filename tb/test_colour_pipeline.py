@@ -10,10 +10,10 @@ import cv2
 import numpy as np
 import pytest
 
-from hdl.model.colour_class import classify, threshold_table
-from hdl.model.hsv import rgb2hsv
-from hdl.model.streak import streaks
-from sw.components import streaks_from_mask
+from heliovision.hdl.model.colour_class import classify, threshold_table
+from heliovision.hdl.model.hsv import rgb2hsv
+from heliovision.hdl.model.streak import streaks
+from heliovision.sw.components import streaks_from_mask
 from tb import images, runner
 from tb.test_colour_class import TEST_CLASSES, in_range, threshold_word
 
@@ -43,7 +43,7 @@ def test_model_pipeline_equals_opencv_inrange_rle(h, w, seed):
 # --- RTL -----------------------------------------------------------------------------------------
 
 async def _run(dut):
-    from hdl.model.pixel import split_frames
+    from heliovision.hdl.model.pixel import split_frames
     from tb.coretb import config
     from tb.payload import pack_rgb_pixels
     from tb.test_streak import check_records
@@ -74,7 +74,7 @@ async def _run(dut):
 
 
 async def _segment(dut, cfg, words, out):
-    from hdl.streak import StreakLayout
+    from heliovision.hdl.streak import StreakLayout
     from tb.coretb import CoreTB
 
     w, h = cfg["size"]
@@ -100,7 +100,7 @@ except ImportError:  # pragma: no cover - cocotb is a test dependency
 
 def run_pipeline_rtl(sim, width, height, **cfg):
     """Run the cocotb bench on ``ColourPipeline(width, height)``; returns the simulation seconds."""
-    return runner.run(sim, "colour_pipeline", "hdl.colour_pipeline:ColourPipeline",
+    return runner.run(sim, "colour_pipeline", "heliovision.hdl.colour_pipeline:ColourPipeline",
                       {"width": width, "height": height}, "tb.test_colour_pipeline",
                       env={"size": [width, height], **cfg}, seed=cfg.get("seed"))
 

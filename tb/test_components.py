@@ -1,10 +1,10 @@
-"""Linked-list connected components (sw.components) against cv2.connectedComponentsWithStats."""
+"""Linked-list connected components (heliovision.sw.components) against cv2.connectedComponentsWithStats."""
 
 import cv2
 import numpy as np
 import pytest
 
-from sw.components import STREAK_DTYPE, as_streaks, connected_components, streaks_from_mask
+from heliovision.sw.components import STREAK_DTYPE, as_streaks, connected_components, streaks_from_mask
 
 
 def stats_of(components):

@@ -4,9 +4,9 @@ import cocotb
 import numpy as np
 import pytest
 
-from hdl.model.frame_store import pack_frame, pairs, slot_geometry
-from hdl.model.pixel import split_frames
-from hdl.sim import ZBT_SRAM
+from heliovision.hdl.model.frame_store import pack_frame, pairs, slot_geometry
+from heliovision.hdl.model.pixel import split_frames
+from heliovision.hdl.sim import ZBT_SRAM
 from tb import runner
 from tb.faults import transfers
 
@@ -27,8 +27,8 @@ async def _matcher(dut, tb, cfg, framing, w, h, taken, stop):
     """Take each offered pair, read both slots back through port b and check them, then release."""
     from cocotb.triggers import RisingEdge
 
-    from hdl.frame_store import PairLayout
-    from hdl.sram import SRAMRequest
+    from heliovision.hdl.frame_store import PairLayout
+    from heliovision.hdl.sram import SRAMRequest
     from tb import streams
     from tb.payload import pack, unpack
 
@@ -76,7 +76,7 @@ async def _matcher(dut, tb, cfg, framing, w, h, taken, stop):
 async def _run(dut):
     from cocotb.triggers import ClockCycles
 
-    from hdl.pixel import PixelLayout
+    from heliovision.hdl.pixel import PixelLayout
     from tb import streams
     from tb.coretb import CoreTB, config, report
     from tb.payload import pack
@@ -124,7 +124,7 @@ run_frame_store = cocotb.test()(_run)
 
 
 def _sim(sim, size, **cfg):
-    runner.run(sim, "frame_store_system", "hdl.sim.harness:FrameStoreSystem",
+    runner.run(sim, "frame_store_system", "heliovision.hdl.sim.harness:FrameStoreSystem",
                {"width": size[0], "height": size[1], "addr_bits": ADDR_BITS}, "tb.test_frame_store",
                env={"size": size, "addr_bits": ADDR_BITS, **cfg}, extra_sources=[ZBT_SRAM])
 

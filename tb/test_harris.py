@@ -7,8 +7,8 @@ import cv2
 import numpy as np
 import pytest
 
-from hdl.model import harris as model
-from hdl.model.pixel import split_frames
+from heliovision.hdl.model import harris as model
+from heliovision.hdl.model.pixel import split_frames
 from tb import images, runner
 from tb.faults import transfers
 
@@ -76,8 +76,8 @@ def test_model_runs_a_vga_frame_quickly():
 # --- RTL -----------------------------------------------------------------------------------------
 
 async def _run(dut):
-    from hdl.harris import FeatureRecord
-    from hdl.pixel import PixelLayout
+    from heliovision.hdl.harris import FeatureRecord
+    from heliovision.hdl.pixel import PixelLayout
     from tb.coretb import CoreTB, config, report
     from tb.payload import pack
     from tb.scoreboard import compare_frames, compare_values
@@ -145,7 +145,7 @@ run_harris = cocotb.test()(_run)
 
 def _sim(sim, size, nms=True, fifo_depth=4096, threshold=1, **cfg):
     params = {"width": size[0], "height": size[1], "nms": nms, "fifo_depth": fifo_depth}
-    runner.run(sim, "harris", "hdl.harris:Harris", params, "tb.test_harris",
+    runner.run(sim, "harris", "heliovision.hdl.harris:Harris", params, "tb.test_harris",
                env={"size": size, "nms": nms, "threshold": threshold, **cfg})
 
 
@@ -195,7 +195,7 @@ def test_scoreboard_catches_corrupted_response(sim):
 # --- command line --------------------------------------------------------------------------------
 
 def _features_cli(tmp_path, capsys, *args):
-    from sw.cli import main
+    from heliovision.sw.cli import main
 
     code = main(["features", *map(str, args), "--json"])
     out, err = capsys.readouterr()

@@ -4,8 +4,8 @@ import cv2
 import numpy as np
 import pytest
 
-from hdl.model.hsv import HUE_TABLE, SAT_TABLE, rgb2hsv
-from hdl.model.pixel import frame_to_transfers
+from heliovision.hdl.model.hsv import HUE_TABLE, SAT_TABLE, rgb2hsv
+from heliovision.hdl.model.pixel import frame_to_transfers
 from tb import images, runner
 from tb.scoreboard import compare_frames
 
@@ -58,8 +58,8 @@ def stimulus(seed):
 
 
 async def _run(dut):
-    from hdl.hsv import HSVLayout
-    from hdl.pixel import PixelLayout
+    from heliovision.hdl.hsv import HSVLayout
+    from heliovision.hdl.pixel import PixelLayout
     from tb.coretb import CoreTB, config, report
     from tb.payload import pack_rgb_pixels
 
@@ -89,7 +89,7 @@ except ImportError:  # pragma: no cover - cocotb is a test dependency
 
 
 def _sim(sim, **cfg):
-    runner.run(sim, "hsv", "hdl.hsv:RGBToHSV", {}, "tb.test_hsv", env=cfg)
+    runner.run(sim, "hsv", "heliovision.hdl.hsv:RGBToHSV", {}, "tb.test_hsv", env=cfg)
 
 
 @pytest.mark.parametrize("pattern", ["random", "bursty"])

@@ -1,13 +1,13 @@
-"""Per-dot Kalman filter (sw.kalman), SORT (sw.sort) and the two-dot tracker (sw.target),
+"""Per-dot Kalman filter (heliovision.sw.kalman), SORT (heliovision.sw.sort) and the two-dot tracker (heliovision.sw.target),
 including the paper's Fig. 6 re-entry case and the abrupt-jump case of §VI.E."""
 
 import numpy as np
 import pytest
 
-from sw.kalman import DotFilter
-from sw.sort import OutlierGate
-from sw.target import INLIER, MISSING, OUTLIER, TargetTracker, target_similarity
-from sw.undistort import RadialModel
+from heliovision.sw.kalman import DotFilter
+from heliovision.sw.sort import OutlierGate
+from heliovision.sw.target import INLIER, MISSING, OUTLIER, TargetTracker, target_similarity
+from heliovision.sw.undistort import RadialModel
 
 OFFSET = np.array([50.0, 0.0])  # red is right of cyan
 

@@ -6,7 +6,7 @@ from amaranth import Module
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
-from hdl.verilog import to_verilog
+from heliovision.hdl.verilog import to_verilog
 from tb import lint, simulators
 
 
@@ -42,6 +42,6 @@ def test_lint_fails_an_ignored_input(tmp_path):
 
 
 def test_verilog_is_reproducible():
-    from hdl.cores import CORES
+    from heliovision.hdl.cores import CORES
 
     assert to_verilog(CORES["window3"](), "window3") == to_verilog(CORES["window3"](), "window3")

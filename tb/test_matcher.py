@@ -9,8 +9,8 @@ import time
 import cv2
 import numpy as np
 
-from hdl.model import harris, matcher
-from sw.subpixel import equiangular_offset, refine
+from heliovision.hdl.model import harris, matcher
+from heliovision.sw.subpixel import equiangular_offset, refine
 from tb import images
 
 

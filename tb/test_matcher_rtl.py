@@ -1,6 +1,6 @@
 """Correlator RTL (``hdl/matcher.py``, ``hdl/ssd_group.py``) against the golden model, both simulators.
 
-The system under test is ``hdl.sim.harness.MatcherSystem``: frames are written into SRAM by the frame
+The system under test is ``heliovision.hdl.sim.harness.MatcherSystem``: frames are written into SRAM by the frame
 store, the matcher takes each pair and reads it back, and the testbench feeds the features of every
 frame (Harris model features, or crafted ones at borders and corners). Model-side tests of the
 function itself are in ``tb/test_matcher.py``.
@@ -12,9 +12,9 @@ import cocotb
 import numpy as np
 import pytest
 
-from hdl.model import harris, matcher
-from hdl.model.pixel import frame_to_transfers
-from hdl.sim import ZBT_SRAM
+from heliovision.hdl.model import harris, matcher
+from heliovision.hdl.model.pixel import frame_to_transfers
+from heliovision.hdl.sim import ZBT_SRAM
 from tb import images, runner
 
 
@@ -63,9 +63,9 @@ def expected_matches(frames, feats, t):
 async def _run(dut):
     from cocotb.triggers import ReadOnly, RisingEdge
 
-    from hdl.harris import FeatureRecord
-    from hdl.pixel import PixelLayout
-    from hdl.ssd_group import MatchLayout
+    from heliovision.hdl.harris import FeatureRecord
+    from heliovision.hdl.pixel import PixelLayout
+    from heliovision.hdl.ssd_group import MatchLayout
     from tb import streams
     from tb.coretb import CoreTB, config, report
     from tb.payload import pack, unpack
@@ -164,7 +164,7 @@ run_matcher = cocotb.test()(_run)
 def _sim(sim, size, groups=1, lanes=4, buffer_depth=8192, **cfg):
     params = {"width": size[0], "height": size[1], "groups": groups, "lanes": lanes,
               "buffer_depth": buffer_depth}
-    runner.run(sim, "matcher_system", "hdl.sim.harness:MatcherSystem", params, "tb.test_matcher_rtl",
+    runner.run(sim, "matcher_system", "heliovision.hdl.sim.harness:MatcherSystem", params, "tb.test_matcher_rtl",
                env={"size": size, "buffer_depth": buffer_depth, **cfg}, extra_sources=[ZBT_SRAM])
 
 
@@ -229,7 +229,7 @@ def test_rtl_vga_pair(sim):
 # --- command line --------------------------------------------------------------------------------
 
 def _match_cli(capsys, *args):
-    from sw.cli import main
+    from heliovision.sw.cli import main
 
     code = main(["match", *map(str, args), "--json"])
     out, err = capsys.readouterr()

@@ -4,8 +4,8 @@ import cocotb
 import numpy as np
 import pytest
 
-from hdl.model.pixel import split_frames
-from hdl.model.rank import rank
+from heliovision.hdl.model.pixel import split_frames
+from heliovision.hdl.model.rank import rank
 from tb import images, runner
 from tb.faults import transfers
 
@@ -32,7 +32,7 @@ def test_model_range_and_flat():
 
 
 async def _run(dut):
-    from hdl.pixel import PixelLayout
+    from heliovision.hdl.pixel import PixelLayout
     from tb.coretb import CoreTB, config, report
     from tb.payload import pack
     from tb.scoreboard import compare_frames, compare_values
@@ -61,7 +61,7 @@ run_rank = cocotb.test()(_run)
 
 
 def _sim(sim, size, **cfg):
-    runner.run(sim, "rank", "hdl.rank:RankTransform", {"width": size[0], "height": size[1]},
+    runner.run(sim, "rank", "heliovision.hdl.rank:RankTransform", {"width": size[0], "height": size[1]},
                "tb.test_rank", env={"size": size, **cfg})
 
 

@@ -5,9 +5,9 @@ import cv2
 import numpy as np
 import pytest
 
-from hdl.model.pixel import frame_to_transfers
-from hdl.model.rgb2gray import rgb2gray
-from hdl.pixel import PixelLayout
+from heliovision.hdl.model.pixel import frame_to_transfers
+from heliovision.hdl.model.rgb2gray import rgb2gray
+from heliovision.hdl.pixel import PixelLayout
 from tb import images, runner
 from tb.payload import pack_rgb_pixels
 from tb.scoreboard import compare_frames
@@ -64,7 +64,7 @@ run_frames = cocotb.test()(_run)
 
 
 def _sim(sim, **cfg):
-    runner.run(sim, "rgb2gray", "hdl.rgb2gray:RGBToGray", {}, "tb.test_rgb2gray", env=cfg)
+    runner.run(sim, "rgb2gray", "heliovision.hdl.rgb2gray:RGBToGray", {}, "tb.test_rgb2gray", env=cfg)
 
 
 @pytest.mark.parametrize("pattern", ["none", "random", "bursty"])

@@ -1,4 +1,4 @@
-"""RANSAC similarity (sw.similarity) against ground truth and cv2.estimateAffinePartial2D."""
+"""RANSAC similarity (heliovision.sw.similarity) against ground truth and cv2.estimateAffinePartial2D."""
 
 import cv2
 import numpy as np
@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sw.similarity import Similarity, estimate_similarity, least_squares_similarity, two_point_similarity
+from heliovision.sw.similarity import Similarity, estimate_similarity, least_squares_similarity, two_point_similarity
 
 
 def scene(n, scale, theta, tx, ty, outlier_frac, noise, seed):

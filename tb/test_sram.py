@@ -4,8 +4,8 @@ import cocotb
 import numpy as np
 import pytest
 
-from hdl.model.sram import port_reads
-from hdl.sim import ZBT_SRAM
+from heliovision.hdl.model.sram import port_reads
+from heliovision.hdl.sim import ZBT_SRAM
 from tb import runner
 
 ADDR_BITS = 16                  # the harness's model size in tests (the controller is the same)
@@ -21,7 +21,7 @@ def traffic(seed, count, base, span, write_fraction=0.5):
 
 
 async def _run(dut):
-    from hdl.sram import SRAMRequest
+    from heliovision.hdl.sram import SRAMRequest
     from tb.coretb import CoreTB, config, report
     from tb.payload import pack
     from tb.scoreboard import compare_values
@@ -78,7 +78,7 @@ run_sram = cocotb.test()(_run)
 
 
 def _sim(sim, **cfg):
-    runner.run(sim, "sram_system", "hdl.sim.harness:SRAMSystem", {"addr_bits": ADDR_BITS}, "tb.test_sram",
+    runner.run(sim, "sram_system", "heliovision.hdl.sim.harness:SRAMSystem", {"addr_bits": ADDR_BITS}, "tb.test_sram",
                env={"span": 64, "writes": 0.5, "count": 600, **cfg}, extra_sources=[ZBT_SRAM])
 
 

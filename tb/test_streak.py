@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from hdl.model.pixel import split_frames
-from hdl.model.streak import mask_from_streaks, streaks
-from sw.components import streaks_from_mask
+from heliovision.hdl.model.pixel import split_frames
+from heliovision.hdl.model.streak import mask_from_streaks, streaks
+from heliovision.sw.components import streaks_from_mask
 from tb import faults, runner
 
 FIELDS = {"cls": "class", "row": "row", "first": "first", "last": "last"}
@@ -14,8 +14,8 @@ SIZE = [40, 24]                     # width, height: one build for every streak-
 
 def mask_frame(kind, h, w, seed):
     """An 8-bit class-mask frame of the named kind."""
-    from hdl.model.colour_class import classify, threshold_table
-    from hdl.model.hsv import rgb2hsv
+    from heliovision.hdl.model.colour_class import classify, threshold_table
+    from heliovision.hdl.model.hsv import rgb2hsv
     from tb import images
     from tb.test_colour_class import TEST_CLASSES
 
@@ -91,12 +91,12 @@ def model_records(framing):
 async def check_records(dut, cfg, words, framing):
     """Stream ``words`` through a records-producing DUT and compare everything with the model.
 
-    ``framing`` is the resynchronised view of the input (:func:`hdl.model.pixel.split_frames`) of
+    ``framing`` is the resynchronised view of the input (:func:`heliovision.hdl.model.pixel.split_frames`) of
     class masks. Without overflow the records must be equal; with ``cfg["overflow"]`` they must be
     an ordered subsequence whose shortfall the overflow counter accounts for exactly. Reports the
     latency from each record's last pixel to the record when the input has no faults.
     """
-    from hdl.streak import StreakLayout
+    from heliovision.hdl.streak import StreakLayout
     from tb.coretb import CoreTB, report
     from tb.scoreboard import compare_records, compare_values
 
@@ -150,7 +150,7 @@ async def check_records(dut, cfg, words, framing):
 
 
 async def _run(dut):
-    from hdl.pixel import PixelLayout
+    from heliovision.hdl.pixel import PixelLayout
     from tb.coretb import config
     from tb.payload import pack
 
@@ -178,7 +178,7 @@ except ImportError:  # pragma: no cover - cocotb is a test dependency
 
 
 def _sim(sim, **cfg):
-    runner.run(sim, "streak", "hdl.streak:StreakFinder", {"width": SIZE[0], "height": SIZE[1]},
+    runner.run(sim, "streak", "heliovision.hdl.streak:StreakFinder", {"width": SIZE[0], "height": SIZE[1]},
                "tb.test_streak", env={"size": SIZE, **cfg})
 
 

@@ -1,11 +1,11 @@
-"""Radial correction of Eqs. (6)-(11) (sw.undistort)."""
+"""Radial correction of Eqs. (6)-(11) (heliovision.sw.undistort)."""
 
 import json
 
 import numpy as np
 import pytest
 
-from sw.undistort import RadialModel
+from heliovision.sw.undistort import RadialModel
 
 
 def eq_6_to_11(x, y, alpha, w, h):

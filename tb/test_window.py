@@ -4,8 +4,8 @@ import cocotb
 import numpy as np
 import pytest
 
-from hdl.model.pixel import frame_to_transfers, split_frames
-from hdl.model.window import windows
+from heliovision.hdl.model.pixel import frame_to_transfers, split_frames
+from heliovision.hdl.model.window import windows
 from tb import runner
 from tb.faults import transfers
 
@@ -13,8 +13,8 @@ KINDS = ["noise", "texture", "edges", "checkerboard", "flat", "black", "white"]
 
 
 async def _run(dut):
-    from hdl.pixel import PixelLayout
-    from hdl.window import WindowLayout
+    from heliovision.hdl.pixel import PixelLayout
+    from heliovision.hdl.window import WindowLayout
     from tb.coretb import CoreTB, config, report
     from tb.payload import pack
     from tb.scoreboard import compare_frames, compare_values
@@ -51,7 +51,7 @@ run_windows = cocotb.test()(_run)
 
 def _sim(sim, n, size, **cfg):
     params = {"n": n, "width": size[0], "height": size[1]}
-    runner.run(sim, f"window{n}", "hdl.window:WindowGenerator", params, "tb.test_window",
+    runner.run(sim, f"window{n}", "heliovision.hdl.window:WindowGenerator", params, "tb.test_window",
                env={"n": n, "size": size, **cfg})
 
 

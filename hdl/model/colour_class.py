@@ -1,4 +1,4 @@
-"""Golden model of ``hdl.colour_class`` (spec: ``docs/colour_class.md``)."""
+"""Golden model of ``heliovision.hdl.colour_class`` (spec: ``docs/colour_class.md``)."""
 
 import numpy as np
 

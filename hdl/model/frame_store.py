@@ -1,4 +1,4 @@
-"""Golden model of ``hdl.frame_store`` (spec: ``docs/frame_store.md``): slot layout and pair rule."""
+"""Golden model of ``heliovision.hdl.frame_store`` (spec: ``docs/frame_store.md``): slot layout and pair rule."""
 
 import numpy as np
 

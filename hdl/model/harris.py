@@ -1,8 +1,8 @@
-"""Golden model of ``hdl.harris`` (spec: ``docs/harris.md``). Every constant is a bit-level rule."""
+"""Golden model of ``heliovision.hdl.harris`` (spec: ``docs/harris.md``). Every constant is a bit-level rule."""
 
 import numpy as np
 
-from hdl.model.window import windows
+from heliovision.hdl.model.window import windows
 
 GRAD_SHIFT = 2        # 11-bit Prewitt gradients → 9-bit, so that squares fit 16 bits
 PROD_SHIFT = 4        # 16-bit products → 12-bit (the paper's reduction)

@@ -1,4 +1,4 @@
-"""Golden model of ``hdl.hsv`` (spec: ``docs/hsv.md``)."""
+"""Golden model of ``heliovision.hdl.hsv`` (spec: ``docs/hsv.md``)."""
 
 import numpy as np
 

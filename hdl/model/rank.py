@@ -1,8 +1,8 @@
-"""Golden model of ``hdl.rank`` (spec: ``docs/rank.md``)."""
+"""Golden model of ``heliovision.hdl.rank`` (spec: ``docs/rank.md``)."""
 
 import numpy as np
 
-from hdl.model.window import windows
+from heliovision.hdl.model.window import windows
 
 N = 5
 RANK_BITS = 5          # 0..24
@@ -11,7 +11,7 @@ RANK_BITS = 5          # 0..24
 def rank(frame, received=None, n=N):
     """Rank transform: per pixel, how many of the other n×n pixels are darker than the centre.
 
-    Returns a uint8 image; pixels whose window is not inside (``hdl.model.window.windows``) are 0.
+    Returns a uint8 image; pixels whose window is not inside (``heliovision.hdl.model.window.windows``) are 0.
     """
     taps, inside = windows(frame, n, received)
     h = n // 2

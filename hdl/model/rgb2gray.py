@@ -1,4 +1,4 @@
-"""Golden model of ``hdl.rgb2gray`` (spec: ``docs/rgb2gray.md``)."""
+"""Golden model of ``heliovision.hdl.rgb2gray`` (spec: ``docs/rgb2gray.md``)."""
 
 import numpy as np
 

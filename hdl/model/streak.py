@@ -1,8 +1,8 @@
-"""Golden model of ``hdl.streak`` (spec: ``docs/streak.md``)."""
+"""Golden model of ``heliovision.hdl.streak`` (spec: ``docs/streak.md``)."""
 
 import numpy as np
 
-from sw.components import streaks_from_mask
+from heliovision.sw.components import streaks_from_mask
 
 
 def streaks(mask, received=None, classes=8):

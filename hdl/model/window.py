@@ -1,4 +1,4 @@
-"""Golden model of ``hdl.window`` (spec: ``docs/window.md``)."""
+"""Golden model of ``heliovision.hdl.window`` (spec: ``docs/window.md``)."""
 
 import numpy as np
 

@@ -4,11 +4,11 @@ from amaranth import ClockSignal, Instance, Module
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out, connect
 
-from hdl.sram import ADDR_BITS, MAX_LATENCY, SRAMController, client_port
+from heliovision.hdl.sram import ADDR_BITS, MAX_LATENCY, SRAMController, client_port
 
 
 class SRAMSystem(wiring.Component):
-    """:class:`hdl.sram.SRAMController` with ``zbt_sram`` (``hdl/sim/zbt_sram.v``) on its bus.
+    """:class:`heliovision.hdl.sram.SRAMController` with ``zbt_sram`` (``hdl/sim/zbt_sram.v``) on its bus.
 
     The model's latency follows the controller's ``latency`` input, as on a board where the
     controller is configured for the fitted part. Ports and counters are the controller's.
@@ -40,13 +40,13 @@ class SRAMSystem(wiring.Component):
 
 
 class FrameStoreSystem(wiring.Component):
-    """:class:`hdl.frame_store.FrameStore` writing through port ``a`` of an :class:`SRAMSystem`.
+    """:class:`heliovision.hdl.frame_store.FrameStore` writing through port ``a`` of an :class:`SRAMSystem`.
 
     Port ``b`` is left to the testbench (or the matcher) for reading the stored frames back.
     """
 
     def __init__(self, width, height, slots=8, addr_bits=ADDR_BITS):
-        from hdl.frame_store import FrameStore
+        from heliovision.hdl.frame_store import FrameStore
 
         self.store = FrameStore(width, height, slots, addr_bits)
         self.addr_bits = addr_bits
@@ -70,8 +70,8 @@ class FrameStoreSystem(wiring.Component):
 
 
 class MatcherSystem(wiring.Component):
-    """The correlator as in the sensor: frames into a :class:`hdl.frame_store.FrameStore` (port ``a``),
-    the :class:`hdl.matcher.Matcher` reading them back (port ``b``), and its features from outside.
+    """The correlator as in the sensor: frames into a :class:`heliovision.hdl.frame_store.FrameStore` (port ``a``),
+    the :class:`heliovision.hdl.matcher.Matcher` reading them back (port ``b``), and its features from outside.
 
     Ports are the frame store's pixel input ``i``, the matcher's ``features`` and ``matches``, and
     the SRAM ``latency``; ``addr_bits`` defaults to the smallest SRAM that holds the 8 slots; status
@@ -79,9 +79,9 @@ class MatcherSystem(wiring.Component):
     """
 
     def __init__(self, width, height, groups=1, lanes=4, buffer_depth=8192, addr_bits=None):
-        from hdl.frame_store import FrameStore
-        from hdl.matcher import Matcher
-        from hdl.model.frame_store import slot_geometry
+        from heliovision.hdl.frame_store import FrameStore
+        from heliovision.hdl.matcher import Matcher
+        from heliovision.hdl.model.frame_store import slot_geometry
 
         if addr_bits is None:        # just big enough for the 8 slots: a smaller model simulates faster
             addr_bits = slot_geometry(width, height, 8, ADDR_BITS)[1] + 3

@@ -2,7 +2,7 @@
 
 Each module defines ``NAME``, ``HELP``, ``add_arguments(parser)``, ``run(args) -> dict`` and
 ``text(result) -> str``. ``run`` returns the JSON object printed by ``--json``; ``text`` renders the
-same object for people. Bad input raises :class:`sw.cli.CommandError`.
+same object for people. Bad input raises :class:`heliovision.sw.cli.CommandError`.
 """
 
 COMMANDS = [

@@ -5,8 +5,8 @@ import re
 
 import cv2
 
-from sw.calibration import BoardNotFound, calibrate, find_corners
-from sw.cli import CommandError, read_image
+from heliovision.sw.calibration import BoardNotFound, calibrate, find_corners
+from heliovision.sw.cli import CommandError, read_image
 
 NAME = "calibrate"
 HELP = "fit the radial distortion correction (Eq. 7) from checkerboard photos"

@@ -3,7 +3,7 @@
 import cv2
 import numpy as np
 
-from sw.backend import BACKENDS
+from heliovision.sw.backend import BACKENDS
 
 NAME = "features"
 HELP = "detect Harris features (x, y, strength) in an image file"
@@ -19,8 +19,8 @@ def add_arguments(parser):
 
 def load_gray(path):
     """An image file as 8-bit gray through the sensor's RGB → gray conversion."""
-    from hdl.model.rgb2gray import rgb2gray
-    from sw.cli import read_image
+    from heliovision.hdl.model.rgb2gray import rgb2gray
+    from heliovision.sw.cli import read_image
 
     img = read_image(path, cv2.IMREAD_UNCHANGED)
     if img.dtype != np.uint8:
@@ -31,9 +31,9 @@ def load_gray(path):
 
 
 def run(args):
-    from hdl.model import harris
-    from hdl.pixel import MAX_HEIGHT, MAX_WIDTH
-    from sw.cli import CommandError
+    from heliovision.hdl.model import harris
+    from heliovision.hdl.pixel import MAX_HEIGHT, MAX_WIDTH
+    from heliovision.sw.cli import CommandError
 
     if not 0 <= args.threshold <= harris.STRENGTH_MAX:
         raise CommandError(f"--threshold must be 0..{harris.STRENGTH_MAX}")
@@ -48,10 +48,10 @@ def run(args):
         features = [{"x": int(f["x"]), "y": int(f["y"]), "strength": int(f["strength"])} for f in feats]
         overflow = 0
     else:
-        from sw.backend import run_rtl
+        from heliovision.sw.backend import run_rtl
 
         cfg = {"size": [w, h], "nms": nms, "threshold": args.threshold, "pattern": "none", "seed": 1}
-        out = run_rtl(args.backend, "harris", "hdl.harris:Harris",
+        out = run_rtl(args.backend, "harris", "heliovision.hdl.harris:Harris",
                       {"width": w, "height": h, "nms": nms, "fifo_depth": 4096}, "tb.test_harris", [img], cfg)
         features, overflow = out["features"], out["overflow"]
     return {"width": w, "height": h, "backend": args.backend, "threshold": args.threshold, "nms": nms,

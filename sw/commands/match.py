@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from sw.backend import BACKENDS
+from heliovision.sw.backend import BACKENDS
 
 NAME = "match"
 HELP = "match the Harris features of one frame into the next (template-matching correlator)"
@@ -22,11 +22,11 @@ def add_arguments(parser):
 
 
 def run(args):
-    from hdl.model import harris, matcher
-    from hdl.pixel import MAX_HEIGHT, MAX_WIDTH
-    from sw.cli import CommandError
-    from sw.commands.features import load_gray
-    from sw.subpixel import refine
+    from heliovision.hdl.model import harris, matcher
+    from heliovision.hdl.pixel import MAX_HEIGHT, MAX_WIDTH
+    from heliovision.sw.cli import CommandError
+    from heliovision.sw.commands.features import load_gray
+    from heliovision.sw.subpixel import refine
 
     if not 0 <= args.threshold <= harris.STRENGTH_MAX:
         raise CommandError(f"--threshold must be 0..{harris.STRENGTH_MAX}")
@@ -46,17 +46,17 @@ def run(args):
         pairs = [{k: int(p[k]) for k in matcher.PAIR_DTYPE.names} for p in found]
         n_features, overflow = len(feats), 0
     else:
-        from hdl.sim import ZBT_SRAM
-        from sw.backend import run_rtl
+        from heliovision.hdl.sim import ZBT_SRAM
+        from heliovision.sw.backend import run_rtl
 
         cfg = {"size": [w, h], "nms": True, "threshold": args.threshold, "pattern": "none", "seed": 1}
-        detected = run_rtl(args.backend, "harris", "hdl.harris:Harris",
+        detected = run_rtl(args.backend, "harris", "heliovision.hdl.harris:Harris",
                            {"width": w, "height": h, "nms": True, "fifo_depth": 4096}, "tb.test_harris",
                            [a], cfg)
         xy = [[f["x"], f["y"]] for f in detected["features"]]
         cfg = {"size": [w, h], "features": xy, "pattern": "none", "seed": 1, "latency": 3}
         params = {"width": w, "height": h, "groups": args.groups, "lanes": args.lanes, "buffer_depth": 8192}
-        out = run_rtl(args.backend, "matcher_system", "hdl.sim.harness:MatcherSystem", params,
+        out = run_rtl(args.backend, "matcher_system", "heliovision.hdl.sim.harness:MatcherSystem", params,
                       "tb.test_matcher_rtl", [a, b], cfg, extra_sources=[ZBT_SRAM])
         pairs, skipped = out["pairs"], out["skipped"]
         n_features, overflow = len(xy), detected["overflow"] + out["overflow"]

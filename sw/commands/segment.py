@@ -5,7 +5,7 @@ import os
 import pathlib
 import tempfile
 
-from sw.backend import BACKENDS, bench_module, stdout_to_stderr
+from heliovision.sw.backend import BACKENDS, bench_module, stdout_to_stderr
 
 NAME = "segment"
 HELP = "run the colour pipeline on an image and print its streak records"
@@ -25,8 +25,8 @@ def add_arguments(parser):
 
 def read_classes(path):
     """``(names, table, enable)`` from a classes file (format in ``docs/cli.md``)."""
-    from hdl.model.colour_class import threshold_table
-    from sw.cli import CommandError
+    from heliovision.hdl.model.colour_class import threshold_table
+    from heliovision.sw.cli import CommandError
 
     try:
         with open(path) as f:
@@ -52,7 +52,7 @@ def _rtl(backend, rgb, table, enable):
     """Records ``(N, 4)`` and the RTL's ``count`` and ``overflow`` from the cocotb bench."""
     import numpy as np
 
-    from sw.cli import CommandError
+    from heliovision.sw.cli import CommandError
 
     run_pipeline_rtl = bench_module("test_colour_pipeline", backend).run_pipeline_rtl
     h, w = rgb.shape[:2]
@@ -77,11 +77,11 @@ def run(args):
     import cv2
     import numpy as np
 
-    from hdl.model.colour_class import classify
-    from hdl.model.hsv import rgb2hsv
-    from hdl.model.streak import mask_from_streaks, streaks
-    from hdl.pixel import MAX_HEIGHT, MAX_WIDTH
-    from sw.cli import CommandError, read_image
+    from heliovision.hdl.model.colour_class import classify
+    from heliovision.hdl.model.hsv import rgb2hsv
+    from heliovision.hdl.model.streak import mask_from_streaks, streaks
+    from heliovision.hdl.pixel import MAX_HEIGHT, MAX_WIDTH
+    from heliovision.sw.cli import CommandError, read_image
 
     names, table, enable = read_classes(args.classes)
     rgb = np.ascontiguousarray(read_image(args.image, cv2.IMREAD_COLOR)[..., ::-1])
@@ -96,7 +96,7 @@ def run(args):
         records, overflow = _rtl(args.backend, rgb, table, enable)
     mask_path = None
     if args.mask:
-        from sw.components import STREAK_DTYPE
+        from heliovision.sw.components import STREAK_DTYPE
 
         structured = np.zeros(len(records), STREAK_DTYPE)
         for j, f in enumerate(("class", "row", "first", "last")):

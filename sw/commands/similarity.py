@@ -4,8 +4,8 @@ import csv
 
 import numpy as np
 
-from sw.cli import CommandError
-from sw.similarity import estimate_similarity
+from heliovision.sw.cli import CommandError
+from heliovision.sw.similarity import estimate_similarity
 
 NAME = "similarity"
 HELP = "estimate the similarity (scale, rotation, translation) from a CSV of point correspondences"

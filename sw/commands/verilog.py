@@ -12,9 +12,9 @@ def add_arguments(parser):
 
 
 def run(args):
-    from hdl.cores import CORES
-    from hdl.verilog import to_verilog
-    from sw.cli import CommandError
+    from heliovision.hdl.cores import CORES
+    from heliovision.hdl.verilog import to_verilog
+    from heliovision.sw.cli import CommandError
 
     names = args.cores or sorted(CORES)
     unknown = sorted(set(names) - set(CORES))

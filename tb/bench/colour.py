@@ -17,10 +17,10 @@ FIGURES = {
 
 
 def run():
-    hsv = measure("verilator", "hsv", "hdl.hsv:RGBToHSV", {}, "tb.test_hsv", pattern="none", seed=1)
-    streak = measure("verilator", "streak", "hdl.streak:StreakFinder", {"width": SIZE[0], "height": SIZE[1]},
+    hsv = measure("verilator", "hsv", "heliovision.hdl.hsv:RGBToHSV", {}, "tb.test_hsv", pattern="none", seed=1)
+    streak = measure("verilator", "streak", "heliovision.hdl.streak:StreakFinder", {"width": SIZE[0], "height": SIZE[1]},
                      "tb.test_streak", size=SIZE, kinds=KINDS, pattern="none", seed=1)
-    pipe = measure("verilator", "colour_pipeline", "hdl.colour_pipeline:ColourPipeline",
+    pipe = measure("verilator", "colour_pipeline", "heliovision.hdl.colour_pipeline:ColourPipeline",
                    {"width": 640, "height": 480}, "tb.test_colour_pipeline",
                    size=[640, 480], frames=1, pattern="none", seed=1)
     return {

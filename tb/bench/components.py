@@ -4,12 +4,12 @@ import time
 
 import numpy as np
 
-from sw.components import connected_components, streaks_from_mask
+from heliovision.sw.components import connected_components, streaks_from_mask
 
 REPEATS = 50
 
 FIGURES = {
-    "components.frame_ms": "sw.components.connected_components per 640x480 frame, median ms",
+    "components.frame_ms": "heliovision.sw.components.connected_components per 640x480 frame, median ms",
     "components.streaks": "streaks in that frame (two dots of radius 20 px + speckle noise in two classes)",
 }
 

@@ -2,8 +2,8 @@
 
 import time
 
-from hdl.model import harris as harris_model
-from hdl.model import rank as rank_model
+from heliovision.hdl.model import harris as harris_model
+from heliovision.hdl.model import rank as rank_model
 from tb import images
 from tb.bench.simulate import measure
 
@@ -29,10 +29,10 @@ def _model_ms(fn, frame, repeat=3):
 
 def run():
     size = [640, 480]
-    h = measure("verilator", "harris", "hdl.harris:Harris",
+    h = measure("verilator", "harris", "heliovision.hdl.harris:Harris",
                 {"width": 640, "height": 480, "nms": True, "fifo_depth": 4096}, "tb.test_harris",
                 size=size, nms=True, threshold=1, kinds=["texture"], pattern="none", seed=1)
-    r = measure("verilator", "rank", "hdl.rank:RankTransform", {"width": 640, "height": 480},
+    r = measure("verilator", "rank", "heliovision.hdl.rank:RankTransform", {"width": 640, "height": 480},
                 "tb.test_rank", size=size, kinds=["texture"], pattern="none", seed=1)
     frame = images.make("texture", 480, 640, 1)
     return {

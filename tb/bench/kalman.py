@@ -4,14 +4,14 @@ import time
 
 import numpy as np
 
-from sw.kalman import DotFilter
-from sw.target import TargetTracker
+from heliovision.sw.kalman import DotFilter
+from heliovision.sw.target import TargetTracker
 
 STEPS = 3000
 
 FIGURES = {
-    "kalman.tracker_step_us": "sw.target.TargetTracker.step, both dots seen, mean µs per frame",
-    "kalman.filter_step_us": "sw.kalman.DotFilter predict + update + commit, mean µs",
+    "kalman.tracker_step_us": "heliovision.sw.target.TargetTracker.step, both dots seen, mean µs per frame",
+    "kalman.filter_step_us": "heliovision.sw.kalman.DotFilter predict + update + commit, mean µs",
 }
 
 

@@ -5,8 +5,8 @@ import time
 
 import numpy as np
 
-from hdl.model import harris, matcher
-from hdl.sim import ZBT_SRAM
+from heliovision.hdl.model import harris, matcher
+from heliovision.hdl.sim import ZBT_SRAM
 from tb import images
 from tb.bench.simulate import measure
 from tb.synth import synthesise
@@ -32,7 +32,7 @@ FEATURES = 80
 def run():
     out = {}
     for lanes, groups in ORGANISATIONS:
-        r = measure("verilator", "matcher_system", "hdl.sim.harness:MatcherSystem",
+        r = measure("verilator", "matcher_system", "heliovision.hdl.sim.harness:MatcherSystem",
                     {"width": SIZE[0], "height": SIZE[1], "groups": groups, "lanes": lanes,
                      "buffer_depth": 8192},
                     "tb.test_matcher_rtl", size=SIZE, buffer_depth=8192, frames=2, max_features=FEATURES,
@@ -45,7 +45,7 @@ def run():
         if groups == 1:
             out[f"matcher.l{lanes}.cycles_per_feature_per_group"] = cpf
     for lanes in (4, 8, 16):
-        from hdl.ssd_group import SSDGroup
+        from heliovision.hdl.ssd_group import SSDGroup
 
         cells = synthesise(f"ssd_group{lanes}", SSDGroup(lanes))
         for k in ("ramb16", "lut", "ff", "dsp48"):

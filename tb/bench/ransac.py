@@ -5,13 +5,13 @@ import time
 import cv2
 import numpy as np
 
-from sw.similarity import Similarity, estimate_similarity
+from heliovision.sw.similarity import Similarity, estimate_similarity
 
 N = 2636  # the paper's features per frame (§VI.A)
 REPEATS = 20
 
 FIGURES = {
-    "ransac.ours_ms": "sw.similarity.estimate_similarity, 2,636 matches, 30% outliers, median ms",
+    "ransac.ours_ms": "heliovision.sw.similarity.estimate_similarity, 2,636 matches, 30% outliers, median ms",
     "ransac.ours_fixed500_ms": "the paper's variant: exactly 500 two-point hypotheses, no early stop, ms",
     "ransac.opencv_ms": "cv2.estimateAffinePartial2D (RANSAC, 3 px) on the same data, median ms",
     "ransac.ours_err_px": "ours: worst corner displacement vs truth, 30% outliers, σ 0.5 px, median px",

@@ -9,6 +9,6 @@ FIGURES = {
 
 
 def run():
-    r = measure("verilator", "rgb2gray", "hdl.rgb2gray:RGBToGray", {}, "tb.test_rgb2gray",
+    r = measure("verilator", "rgb2gray", "heliovision.hdl.rgb2gray:RGBToGray", {}, "tb.test_rgb2gray",
                 size=[480, 640], kinds=["texture"], pattern="none", seed=1)
     return {"rgb2gray.cycles_per_pixel": r["cycles_per_pixel"], "rgb2gray.latency_cycles": r["latency"]}

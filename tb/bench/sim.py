@@ -11,7 +11,7 @@ for _s in ("icarus", "verilator"):
 def run():
     out = {}
     for sim in ("icarus", "verilator"):
-        r = measure(sim, "rgb2gray", "hdl.rgb2gray:RGBToGray", {}, "tb.test_rgb2gray",
+        r = measure(sim, "rgb2gray", "heliovision.hdl.rgb2gray:RGBToGray", {}, "tb.test_rgb2gray",
                     size=[480, 640], kinds=["texture"], pattern="none", seed=1)
         out[f"sim.{sim}.cycles_per_s"] = r["cycles"] / r["seconds"]
         out[f"sim.{sim}.s_per_vga_frame"] = r["seconds"]

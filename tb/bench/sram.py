@@ -1,6 +1,6 @@
 """SRAM controller under saturating load from both ports, and the frame store's frame rate."""
 
-from hdl.sim import ZBT_SRAM
+from heliovision.hdl.sim import ZBT_SRAM
 from tb.bench.simulate import measure
 
 FIGURES = {
@@ -15,10 +15,10 @@ FIGURES = {
 
 
 def run():
-    s = measure("verilator", "sram_system", "hdl.sim.harness:SRAMSystem", {"addr_bits": 16}, "tb.test_sram",
+    s = measure("verilator", "sram_system", "heliovision.hdl.sim.harness:SRAMSystem", {"addr_bits": 16}, "tb.test_sram",
                 span=4096, writes=0.5, count=20000, pattern="none", latency=3, seed=1,
                 extra_sources=[ZBT_SRAM])
-    f = measure("verilator", "frame_store_system", "hdl.sim.harness:FrameStoreSystem",
+    f = measure("verilator", "frame_store_system", "heliovision.hdl.sim.harness:FrameStoreSystem",
                 {"width": 640, "height": 480, "addr_bits": 20}, "tb.test_frame_store",
                 size=[640, 480], addr_bits=20, kinds=["texture", "noise"], pattern="none",
                 matcher_delay=0, seed=1, extra_sources=[ZBT_SRAM])

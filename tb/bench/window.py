@@ -13,7 +13,7 @@ for _n in (3, 5):
 def run():
     out = {}
     for n in (3, 5):
-        r = measure("verilator", f"window{n}", "hdl.window:WindowGenerator",
+        r = measure("verilator", f"window{n}", "heliovision.hdl.window:WindowGenerator",
                     {"n": n, "width": 640, "height": 480}, "tb.test_window",
                     n=n, size=[640, 480], kinds=["texture"], pattern="none", seed=1)
         out[f"window{n}.cycles_per_pixel"] = r["cycles_per_pixel"]
