@@ -9,8 +9,7 @@ geometry; cores check the markers against their ``width``/``height`` parameters.
 from amaranth.lib import data, stream
 from amaranth.utils import ceil_log2
 
-MAX_WIDTH = 1024
-MAX_HEIGHT = 512
+from heliovision.hdl.limits import MAX_HEIGHT, MAX_WIDTH
 
 
 class PixelLayout(data.StructLayout):

@@ -9,7 +9,7 @@ import pytest
 from heliovision.sw.cli import main
 from heliovision.sw.commands.segment import DEFAULT_CLASSES
 from tb import images
-from tb.test_colour_pipeline import opencv_streaks
+from tb.references import opencv_streaks
 
 
 def run(capsys, *argv):

@@ -4,41 +4,13 @@ import cv2
 import numpy as np
 import pytest
 
-from heliovision.hdl.model.colour_class import FIELDS, MAX_CLASSES, classify, threshold_table
+from heliovision.hdl.model.colour_class import MAX_CLASSES, classify, threshold_table
 from heliovision.hdl.model.hsv import rgb2hsv
 from heliovision.hdl.model.pixel import frame_to_transfers
 from tb import images, runner
+from tb.references import in_range
 from tb.scoreboard import compare_frames
-
-#: Eight classes active at once, overlapping on purpose: red wraps through hue 0, class 6 takes
-#: every saturated colour, class 7 bright unsaturated pixels of any hue (a full-circle wrap).
-TEST_CLASSES = [
-    {"name": "red", "h": [240, 12], "s": [120, 255], "v": [80, 255]},
-    {"name": "cyan", "h": [115, 140], "s": [120, 255], "v": [80, 255]},
-    {"name": "green", "h": [70, 100], "s": [120, 255], "v": [60, 255]},
-    {"name": "blue", "h": [155, 180], "s": [120, 255], "v": [60, 255]},
-    {"name": "yellow", "h": [30, 50], "s": [120, 255], "v": [80, 255]},
-    {"name": "magenta", "h": [200, 225], "s": [120, 255], "v": [60, 255]},
-    {"name": "saturated", "h": [0, 255], "s": [150, 255], "v": [60, 255]},
-    {"name": "bright", "h": [128, 127], "s": [0, 60], "v": [180, 255]},
-]
-
-
-def threshold_word(table):
-    """The integer the ``thresholds`` port takes for an ``(8, 6)`` threshold table."""
-    from heliovision.hdl.colour_class import thresholds_port
-    from tb.payload import pack
-
-    table = np.asarray(table)
-    return pack(thresholds_port(), **{f: table[None, :, j] for j, f in enumerate(FIELDS)})[0]
-
-
-def in_range(hsv, c):
-    """The mask of one class from ``cv2.inRange``; a wrapping hue range is two ranges."""
-    (h0, h1), (s0, s1), (v0, v1) = c["h"], c["s"], c["v"]
-    spans = [(h0, h1)] if h0 <= h1 else [(h0, 255), (0, h1)]
-    return np.any([cv2.inRange(hsv, np.array([a, s0, v0], np.uint8), np.array([b, s1, v1], np.uint8))
-                   for a, b in spans], axis=0)
+from tb.stimulus import TEST_CLASSES, threshold_word
 
 
 def test_model_equals_cv2_inrange():
@@ -80,8 +52,8 @@ def stimulus(seed):
 async def _run(dut):
     from heliovision.hdl.hsv import HSVLayout
     from heliovision.hdl.pixel import PixelLayout
+    from heliovision.hdl.sim.payload import pack
     from tb.coretb import CoreTB, config
-    from tb.payload import pack
 
     cfg = config()
     frames = stimulus(cfg["seed"])

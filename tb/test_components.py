@@ -4,7 +4,8 @@ import cv2
 import numpy as np
 import pytest
 
-from heliovision.sw.components import STREAK_DTYPE, as_streaks, connected_components, streaks_from_mask
+from heliovision.hdl.model.streak import STREAK_DTYPE, streaks_from_mask
+from heliovision.sw.components import as_streaks, connected_components
 
 
 def stats_of(components):

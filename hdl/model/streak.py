@@ -2,7 +2,25 @@
 
 import numpy as np
 
-from heliovision.sw.components import streaks_from_mask
+#: The streak record (``docs/streak.md``): the hardware's ``StreakLayout`` as software reads it.
+STREAK_DTYPE = np.dtype([("class", "u1"), ("row", "u2"), ("first", "u2"), ("last", "u2")])
+
+
+def streaks_from_mask(mask, cls=0):
+    """Streak records of a binary mask, row by row (what the streak finder emits for one class)."""
+    mask = np.asarray(mask, dtype=bool)
+    if mask.ndim != 2:
+        raise ValueError(f"mask must be 2-D, got shape {mask.shape}")
+    padded = np.zeros((mask.shape[0], mask.shape[1] + 2), np.int8)
+    padded[:, 1:-1] = mask
+    rows, cols = np.nonzero(np.diff(padded, axis=1))
+    # Edges alternate rise/fall within each row, so pairs of consecutive edges are runs.
+    out = np.zeros(len(rows) // 2, STREAK_DTYPE)
+    out["class"] = cls
+    out["row"] = rows[0::2]
+    out["first"] = cols[0::2]
+    out["last"] = cols[1::2] - 1
+    return out
 
 
 def streaks(mask, received=None, classes=8):

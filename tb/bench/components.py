@@ -4,7 +4,8 @@ import time
 
 import numpy as np
 
-from heliovision.sw.components import connected_components, streaks_from_mask
+from heliovision.hdl.model.streak import streaks_from_mask
+from heliovision.sw.components import connected_components
 
 REPEATS = 50
 
