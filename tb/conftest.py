@@ -3,7 +3,7 @@
 import pytest
 from hypothesis import settings
 
-from tb import simulators
+from heliovision.hdl.sim import simulators
 
 # Property tests draw the same examples on every run, so that CI results are reproducible.
 settings.register_profile("heliovision", derandomize=True)

@@ -9,7 +9,8 @@ import os
 from cocotb.clock import Clock
 from cocotb.triggers import ClockCycles, RisingEdge
 
-from tb import payload, streams
+from heliovision.hdl.sim import payload
+from tb import streams
 
 CLOCK_NS = 10
 

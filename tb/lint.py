@@ -10,7 +10,7 @@ import re
 import subprocess
 import sys
 
-from tb import simulators
+from heliovision.hdl.sim import simulators
 
 #: Warning classes produced by Amaranth's code generation, with the reason they are harmless.
 WAIVED = {

@@ -1,17 +1,14 @@
 """Build an Amaranth core to Verilog once per parameter set and run cocotb tests on it.
 
-``build/verilog/<core>-<hash>.v`` and ``build/sim/<simulator>/<core>-<hash>[-waves]/`` hold one
-configuration each. Conversion is locked, so concurrent pytest-xdist workers build each file once.
+The per-cycle cocotb benches of the unit tests (stalls, faults, protocol checks). The Verilog and
+the simulator come from the product's simulation package (:mod:`heliovision.hdl.sim.cache`,
+:mod:`heliovision.hdl.sim.simulators`); builds go to ``<cache>/sim/<simulator>/<core>-<hash>[-waves]/``.
 Each run prints the simulator and version it used and the seed, so that a failure can be replayed
 with ``HV_SEED=<seed>``; the simulator's output goes to ``sim-<pid>.log`` in the build directory and
 its last lines are part of the failure message.
 """
 
-import contextlib
-import fcntl
-import functools
 import hashlib
-import importlib
 import json
 import os
 import pathlib
@@ -19,48 +16,11 @@ import random
 import sys
 import time
 
-from heliovision.hdl.verilog import to_verilog
-from tb import simulators
+from heliovision.hdl.sim import cache, simulators
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
-BUILD = ROOT / "build"
 TIMESCALE = ("1ns", "1ps")
 LOG_TAIL = 40
-
-
-@contextlib.contextmanager
-def _locked(path):
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path.with_suffix(path.suffix + ".lock"), "w") as fh:
-        fcntl.flock(fh, fcntl.LOCK_EX)
-        yield
-
-
-@functools.cache
-def _hdl_digest():
-    """Hash of the gateware sources, so that an edited core is never simulated from a stale file."""
-    h = hashlib.sha1()
-    for path in sorted((ROOT / "hdl").rglob("*.py")):
-        h.update(path.read_bytes())
-    return h.hexdigest()
-
-
-def config_name(core, params):
-    """Stable ``<core>-<hash>`` name of a parameter set and of the gateware sources it is built from."""
-    key = json.dumps(params, sort_keys=True) + _hdl_digest()
-    return f"{core}-{hashlib.sha1(key.encode()).hexdigest()[:10]}"
-
-
-def verilog(core, factory, params):
-    """Path of the Verilog of ``factory(**params)``, converted once; the top module is ``core``."""
-    name = config_name(core, params)
-    path = BUILD / "verilog" / "cache" / f"{name}.v"
-    with _locked(path):
-        if not path.exists():
-            tmp = path.with_suffix(".tmp")
-            tmp.write_text(to_verilog(factory(**params), core))
-            tmp.replace(path)
-    return path
 
 
 def _tail(path):
@@ -70,11 +30,6 @@ def _tail(path):
 def _have_header(name):
     dirs = [*os.environ.get("CPATH", "").split(os.pathsep), "/usr/include", "/usr/local/include"]
     return any(d and (pathlib.Path(d) / name).exists() for d in dirs)
-
-
-def _factory(spec):
-    module, _, attr = spec.partition(":")
-    return getattr(importlib.import_module(module), attr)
 
 
 def run(sim_name, core, factory, params, test_module, env=None, seed=None, extra_sources=()):
@@ -94,8 +49,8 @@ def run(sim_name, core, factory, params, test_module, env=None, seed=None, extra
     if waves and sim.name == "verilator" and not _have_header("lz4.h"):
         raise simulators.SimulatorMissing(
             "WAVES=1 under Verilator writes FST, which needs the LZ4 headers: apt install liblz4-dev")
-    src = verilog(core, _factory(factory), params)
-    build_dir = BUILD / "sim" / sim.name / (src.stem + ("-waves" if waves else ""))
+    src = cache.verilog(core, factory, params)
+    build_dir = cache.root() / "sim" / sim.name / (src.stem + ("-waves" if waves else ""))
     saved = {k: os.environ.get(k) for k in sim.env}
     os.environ.update(sim.env)
     try:
@@ -103,7 +58,7 @@ def run(sim_name, core, factory, params, test_module, env=None, seed=None, extra
         stamp = build_dir / "built-from.sha1"
         sources = [src, *map(pathlib.Path, extra_sources)]
         digest = hashlib.sha1(b"".join(p.read_bytes() for p in sources) + str(sim).encode()).hexdigest()
-        with _locked(build_dir / "build"):
+        with cache.locked(build_dir / "build"):
             if not stamp.exists() or stamp.read_text() != digest:
                 # Lint findings are `make lint`'s business, not the simulation build's.
                 args = ["-Wno-fatal", "-Wno-lint"] if sim.name == "verilator" else []

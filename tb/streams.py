@@ -4,7 +4,7 @@ All streams of a testbench are serviced by one coroutine, once per clock edge: i
 handshake of the edge (at ``RisingEdge`` both simulators show the values the DUT sampled, before the
 edge's register updates) and then drives the values for the next edge.
 Per-cycle work is a few attribute reads; payloads are packed before and unpacked after the run
-(:mod:`tb.payload`).
+(:mod:`heliovision.hdl.sim.payload`).
 """
 
 import numpy as np
@@ -83,14 +83,23 @@ class Source:
             self._driving = drive
 
 
+class ProtocolError(AssertionError):
+    """A stream broke the valid/ready rule: the message names the stream and the cycle."""
+
+
 class Sink:
     """Collects ``<name>__payload`` words on handshakes, driving ``__ready`` from a pause pattern.
 
     ``expect`` is the number of words to wait for, or ``(predicate, n)``: wait until ``n`` words
     satisfy ``predicate(word)`` (e.g. end-of-frame records when the word count is not known).
+
+    It is also the protocol monitor of the producer: once ``valid`` is up it must stay up, with the
+    same ``payload``, until the transfer, and ``valid`` is never X or Z after reset; a violation
+    raises :class:`ProtocolError` with the cycle.
     """
 
     def __init__(self, dut, name, pause, expect):
+        self.name = name
         self.valid = getattr(dut, f"{name}__valid")
         self.ready = getattr(dut, f"{name}__ready")
         self.payload = getattr(dut, f"{name}__payload")
@@ -98,6 +107,7 @@ class Sink:
         self.until, self.expect = expect if isinstance(expect, tuple) else (None, expect)
         self.matched = 0
         self.words, self._ready = [], False
+        self._held = None                   # payload offered but not taken at the last edge
         self.first = None                   # cycle of the first transfer
         self.cycles = []                    # cycle of every transfer
         self.ready.value = 0
@@ -107,7 +117,16 @@ class Sink:
         return (self.matched if self.until else len(self.words)) >= self.expect
 
     def sample(self, cycle):
-        if self._ready and self.valid.value:
+        try:
+            valid = bool(self.valid.value)
+        except ValueError:
+            raise ProtocolError(f"{self.name}: valid is {self.valid.value} at cycle {cycle}") from None
+        if self._held is not None:
+            if not valid:
+                raise ProtocolError(f"{self.name}: valid withdrawn before the transfer at cycle {cycle}")
+            if int(self.payload.value) != self._held:
+                raise ProtocolError(f"{self.name}: payload changed before the transfer at cycle {cycle}")
+        if self._ready and valid:
             word = int(self.payload.value)
             self.words.append(word)
             if self.until:
@@ -115,6 +134,7 @@ class Sink:
             self.first = cycle if self.first is None else self.first
             self.last = cycle
             self.cycles.append(cycle)
+        self._held = int(self.payload.value) if valid and not self._ready else None
 
     def drive(self, cycle):
         ready = not self.pause[cycle % len(self.pause)]

@@ -1,33 +1,20 @@
-"""The integrated colour pipeline: RGB → HSV → classes → streaks, against the models and OpenCV.
+"""The integrated colour pipeline: RGB → HSV → classes → streaks, against the models and OpenCV."""
 
-Also the RTL backend of ``heliovision segment``: with ``segment`` in the configuration the bench
-only runs the image through the RTL and writes what came out.
-"""
-
-import json
-
-import cv2
+import cocotb
 import numpy as np
 import pytest
 
 from heliovision.hdl.model.colour_class import classify, threshold_table
 from heliovision.hdl.model.hsv import rgb2hsv
 from heliovision.hdl.model.streak import streaks
-from heliovision.sw.components import streaks_from_mask
 from tb import images, runner
-from tb.test_colour_class import TEST_CLASSES, in_range, threshold_word
+from tb.references import opencv_streaks
+from tb.stimulus import TEST_CLASSES, threshold_word
 
 
 def model_streaks(rgb, classes=TEST_CLASSES):
     """Records of one RGB frame through the three golden models."""
     return streaks(classify(rgb2hsv(rgb), *threshold_table(classes)))
-
-
-def opencv_streaks(rgb, classes=TEST_CLASSES):
-    """The independent check: run-length encoding of ``cv2.inRange`` masks of OpenCV's HSV."""
-    hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV_FULL)
-    recs = np.concatenate([streaks_from_mask(in_range(hsv, c), k) for k, c in enumerate(classes)])
-    return recs[np.lexsort((recs["class"], recs["last"], recs["row"]))]
 
 
 @pytest.mark.parametrize("h,w,seed", [(24, 40, 51), (480, 640, 52)])
@@ -44,58 +31,26 @@ def test_model_pipeline_equals_opencv_inrange_rle(h, w, seed):
 
 async def _run(dut):
     from heliovision.hdl.model.pixel import split_frames
+    from heliovision.hdl.sim.payload import pack_rgb_pixels
     from tb.coretb import config
-    from tb.payload import pack_rgb_pixels
-    from tb.test_streak import check_records
+    from tb.streak_check import check_records
 
     cfg = config()
-    seg = cfg.get("segment")
-    if seg:
-        frames = [np.load(seg["image"])]
-        table, enable = np.array(seg["table"]), seg["enable"]
-        cfg.update(size=[frames[0].shape[1], frames[0].shape[0]], pattern="none", seed=0)
-    else:
-        w, h = cfg["size"]
-        frames = [images.colour_discs(h, w, cfg["seed"] + j) for j in range(cfg["frames"])]
-        table, enable = threshold_table(TEST_CLASSES)
     w, h = cfg["size"]
+    frames = [images.colour_discs(h, w, cfg["seed"] + j) for j in range(cfg["frames"])]
+    table, enable = threshold_table(TEST_CLASSES)
     data, sof, eol = (np.concatenate(x) for x in zip(*(
         (f.reshape(-1, 3), np.arange(w * h) == 0, np.arange(w * h) % w == w - 1) for f in frames)))
     words = pack_rgb_pixels(data, sof, eol)
     dut.thresholds.value = threshold_word(table)
     dut.enable.value = int(enable)
-    if seg:
-        await _segment(dut, cfg, words, seg["out"])
-        return
     # The records the RTL must produce: the class masks of the model, framed as the RTL sees them.
     masks = np.stack([classify(rgb2hsv(f), table, enable) for f in frames])
     framing = split_frames(masks.reshape(-1), sof, eol, w, h)
     await check_records(dut, cfg, words, framing)
 
 
-async def _segment(dut, cfg, words, out):
-    from heliovision.hdl.streak import StreakLayout
-    from tb.coretb import CoreTB
-
-    w, h = cfg["size"]
-    tb = CoreTB(dut, "none", 0)
-    await tb.reset()
-    # Count unknown in advance: take records until the FIFO has certainly drained.
-    got = (await tb.stream({"i": words}, {"o": (StreakLayout(w, h), None)}, timeout=4 * len(words) + 1000,
-                           settle=16 * 8 + 64))["o"]
-    with open(out, "w") as fh:
-        json.dump({"records": [[int(got[k][j]) for k in ("cls", "row", "first", "last")]
-                               for j in range(len(got["row"]))],
-                   "count": int(dut.count.value), "overflow": int(dut.overflow.value),
-                   "frames": int(dut.frames.value)}, fh)
-
-
-try:
-    import cocotb
-
-    run_pipeline = cocotb.test()(_run)
-except ImportError:  # pragma: no cover - cocotb is a test dependency
-    pass
+run_pipeline = cocotb.test()(_run)
 
 
 def run_pipeline_rtl(sim, width, height, **cfg):

@@ -28,9 +28,9 @@ async def _matcher(dut, tb, cfg, framing, w, h, taken, stop):
     from cocotb.triggers import RisingEdge
 
     from heliovision.hdl.frame_store import PairLayout
+    from heliovision.hdl.sim.payload import pack, unpack
     from heliovision.hdl.sram import SRAMRequest
     from tb import streams
-    from tb.payload import pack, unpack
 
     rng = np.random.default_rng(cfg["seed"] + 1)
     bits = cfg["addr_bits"]
@@ -77,9 +77,9 @@ async def _run(dut):
     from cocotb.triggers import ClockCycles
 
     from heliovision.hdl.pixel import PixelLayout
+    from heliovision.hdl.sim.payload import pack
     from tb import streams
     from tb.coretb import CoreTB, config, report
-    from tb.payload import pack
     from tb.scoreboard import compare_values
 
     cfg = config()

@@ -78,13 +78,13 @@ def test_model_runs_a_vga_frame_quickly():
 async def _run(dut):
     from heliovision.hdl.harris import FeatureRecord
     from heliovision.hdl.pixel import PixelLayout
+    from heliovision.hdl.sim.payload import pack
     from tb.coretb import CoreTB, config, report
-    from tb.payload import pack
     from tb.scoreboard import compare_frames, compare_values
 
     cfg = config()
     w, h = cfg["size"]
-    data, sof, eol = transfers(cfg, np.load(cfg["frame_file"]) if "frame_file" in cfg else None)
+    data, sof, eol = transfers(cfg)
     framing = split_frames(data, sof, eol, w, h)
     nf = len(framing.frames)
     pairs = list(zip(framing.frames, framing.received))
@@ -133,11 +133,6 @@ async def _run(dut):
     compare_values("frame_errors", framing.errors, int(dut.frame_errors.value))
     compare_values("dropped", framing.dropped, int(dut.dropped.value))
     report(tb, pixels=nf * w * h, features=n_feat)
-    if cfg.get("dump"):                                  # for `heliovision features --backend`
-        with open(cfg["dump"], "w") as fh:
-            words = zip(feats["word.x"], feats["word.y"], feats["word.strength"], eof)
-            json.dump({"overflow": int(dut.overflow.value), "features": [
-                {"x": int(x), "y": int(y), "strength": int(s)} for x, y, s, e in words if not e]}, fh)
 
 
 run_harris = cocotb.test()(_run)

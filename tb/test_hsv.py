@@ -60,8 +60,8 @@ def stimulus(seed):
 async def _run(dut):
     from heliovision.hdl.hsv import HSVLayout
     from heliovision.hdl.pixel import PixelLayout
+    from heliovision.hdl.sim.payload import pack_rgb_pixels
     from tb.coretb import CoreTB, config, report
-    from tb.payload import pack_rgb_pixels
 
     cfg = config()
     frames = stimulus(cfg["seed"])

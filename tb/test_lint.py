@@ -6,8 +6,9 @@ from amaranth import Module
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
+from heliovision.hdl.sim import simulators
 from heliovision.hdl.verilog import to_verilog
-from tb import lint, simulators
+from tb import lint
 
 
 class _Adder(wiring.Component):

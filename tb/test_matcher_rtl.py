@@ -28,9 +28,6 @@ def scenario(cfg):
     the frame plus its four corners. The last frame has none: no pair would use them.
     """
     w, h = cfg["size"]
-    if "frame_file" in cfg:                      # `heliovision match --backend`: the user's frames
-        frames = list(np.load(cfg["frame_file"]))
-        return frames, [np.array(cfg["features"], np.int64).reshape(-1, 2), np.zeros((0, 2), np.int64)]
     rng = np.random.default_rng(cfg["seed"])
     n, (dx, dy), noise = cfg["frames"], cfg.get("shift", [3, -2]), cfg.get("noise", 3)
     margin = 2 + (n - 1) * max(abs(dx), abs(dy))
@@ -65,10 +62,10 @@ async def _run(dut):
 
     from heliovision.hdl.harris import FeatureRecord
     from heliovision.hdl.pixel import PixelLayout
+    from heliovision.hdl.sim.payload import pack, unpack
     from heliovision.hdl.ssd_group import MatchLayout
     from tb import streams
     from tb.coretb import CoreTB, config, report
-    from tb.payload import pack, unpack
     from tb.scoreboard import compare_records, compare_values
 
     cfg = config()
@@ -152,10 +149,6 @@ async def _run(dut):
         assert int(dut.overflow.value) > 0, "the buffer did not overflow: the test tests nothing"
     tb.cycles, tb.latency = sink.last - sources[0].cycles[-1] if sink.words else 0, latency
     report(tb, features=n_matched_features, matches=pos)
-    if cfg.get("dump"):                          # for `heliovision match --backend`
-        with open(cfg["dump"], "w") as fh:
-            json.dump({"skipped": int(dut.skipped.value), "overflow": int(dut.overflow.value),
-                       "pairs": [{k: int(got[k][j]) for k in fields} for j in range(pos)]}, fh)
 
 
 run_matcher = cocotb.test()(_run)

@@ -33,8 +33,8 @@ def test_model_range_and_flat():
 
 async def _run(dut):
     from heliovision.hdl.pixel import PixelLayout
+    from heliovision.hdl.sim.payload import pack
     from tb.coretb import CoreTB, config, report
-    from tb.payload import pack
     from tb.scoreboard import compare_frames, compare_values
 
     cfg = config()

@@ -8,8 +8,8 @@ import pytest
 from heliovision.hdl.model.pixel import frame_to_transfers
 from heliovision.hdl.model.rgb2gray import rgb2gray
 from heliovision.hdl.pixel import PixelLayout
+from heliovision.hdl.sim.payload import pack_rgb_pixels
 from tb import images, runner
-from tb.payload import pack_rgb_pixels
 from tb.scoreboard import compare_frames
 
 KINDS = ["noise", "texture", "edges", "checkerboard", "flat", "black", "white"]

@@ -6,7 +6,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from heliovision.sw.similarity import Similarity, estimate_similarity, least_squares_similarity, two_point_similarity
+from heliovision.sw.similarity import (
+    Similarity,
+    estimate_similarity,
+    least_squares_similarity,
+    two_point_similarity,
+)
 
 
 def scene(n, scale, theta, tx, ty, outlier_frac, noise, seed):

@@ -21,9 +21,9 @@ def traffic(seed, count, base, span, write_fraction=0.5):
 
 
 async def _run(dut):
+    from heliovision.hdl.sim.payload import pack
     from heliovision.hdl.sram import SRAMRequest
     from tb.coretb import CoreTB, config, report
-    from tb.payload import pack
     from tb.scoreboard import compare_values
 
     cfg = config()

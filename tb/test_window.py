@@ -14,9 +14,9 @@ KINDS = ["noise", "texture", "edges", "checkerboard", "flat", "black", "white"]
 
 async def _run(dut):
     from heliovision.hdl.pixel import PixelLayout
+    from heliovision.hdl.sim.payload import pack
     from heliovision.hdl.window import WindowLayout
     from tb.coretb import CoreTB, config, report
-    from tb.payload import pack
     from tb.scoreboard import compare_frames, compare_values
 
     cfg = config()

@@ -31,8 +31,8 @@ def load_gray(path):
 
 
 def run(args):
+    from heliovision.hdl.limits import MAX_HEIGHT, MAX_WIDTH
     from heliovision.hdl.model import harris
-    from heliovision.hdl.pixel import MAX_HEIGHT, MAX_WIDTH
     from heliovision.sw.cli import CommandError
 
     if not 0 <= args.threshold <= harris.STRENGTH_MAX:
@@ -43,19 +43,21 @@ def run(args):
     if not (lo <= w <= MAX_WIDTH and lo <= h <= MAX_HEIGHT):
         raise CommandError(f"image is {w}x{h}; the detector takes {lo}..{MAX_WIDTH} x {lo}..{MAX_HEIGHT}")
     nms = not args.no_nms
+    simulation = None
     if args.backend == "model":
-        feats = harris.features(img, args.threshold, nms)
-        features = [{"x": int(f["x"]), "y": int(f["y"]), "strength": int(f["strength"])} for f in feats]
-        overflow = 0
+        feats, overflow = harris.features(img, args.threshold, nms), 0
     else:
-        from heliovision.sw.backend import run_rtl
+        from heliovision.hdl.sim.capture import harris_features
+        from heliovision.sw.backend import run_rtl, simulation_report
 
-        cfg = {"size": [w, h], "nms": nms, "threshold": args.threshold, "pattern": "none", "seed": 1}
-        out = run_rtl(args.backend, "harris", "heliovision.hdl.harris:Harris",
-                      {"width": w, "height": h, "nms": nms, "fifo_depth": 4096}, "tb.test_harris", [img], cfg)
-        features, overflow = out["features"], out["overflow"]
-    return {"width": w, "height": h, "backend": args.backend, "threshold": args.threshold, "nms": nms,
-            "overflow": overflow, "count": len(features), "features": features}
+        cap = run_rtl(args.backend, "harris", [img], threshold=args.threshold, nms=nms)
+        feats, overflow, simulation = harris_features(cap)[0], cap.counters["overflow"], simulation_report(cap)
+    features = [{"x": int(f["x"]), "y": int(f["y"]), "strength": int(f["strength"])} for f in feats]
+    result = {"width": w, "height": h, "backend": args.backend, "threshold": args.threshold, "nms": nms,
+              "overflow": overflow, "count": len(features), "features": features}
+    if simulation:
+        result["simulation"] = simulation
+    return result
 
 
 def text(result):

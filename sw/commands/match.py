@@ -22,8 +22,8 @@ def add_arguments(parser):
 
 
 def run(args):
+    from heliovision.hdl.limits import MAX_HEIGHT, MAX_WIDTH
     from heliovision.hdl.model import harris, matcher
-    from heliovision.hdl.pixel import MAX_HEIGHT, MAX_WIDTH
     from heliovision.sw.cli import CommandError
     from heliovision.sw.commands.features import load_gray
     from heliovision.sw.subpixel import refine
@@ -40,33 +40,36 @@ def run(args):
     if not (matcher.SW <= w <= MAX_WIDTH and matcher.SH <= h <= MAX_HEIGHT):
         raise CommandError(f"frames are {w}x{h}; the correlator takes {matcher.SW}..{MAX_WIDTH} x "
                            f"{matcher.SH}..{MAX_HEIGHT}")
+    simulation = None
     if args.backend == "model":
         feats = harris.features(a, args.threshold)
         found, skipped = matcher.match(a, b, feats)
         pairs = [{k: int(p[k]) for k in matcher.PAIR_DTYPE.names} for p in found]
         n_features, overflow = len(feats), 0
     else:
-        from heliovision.hdl.sim import ZBT_SRAM
-        from heliovision.sw.backend import run_rtl
+        from heliovision.hdl.sim.capture import harris_features
+        from heliovision.sw.backend import run_rtl, simulation_report
 
-        cfg = {"size": [w, h], "nms": True, "threshold": args.threshold, "pattern": "none", "seed": 1}
-        detected = run_rtl(args.backend, "harris", "heliovision.hdl.harris:Harris",
-                           {"width": w, "height": h, "nms": True, "fifo_depth": 4096}, "tb.test_harris",
-                           [a], cfg)
-        xy = [[f["x"], f["y"]] for f in detected["features"]]
-        cfg = {"size": [w, h], "features": xy, "pattern": "none", "seed": 1, "latency": 3}
-        params = {"width": w, "height": h, "groups": args.groups, "lanes": args.lanes, "buffer_depth": 8192}
-        out = run_rtl(args.backend, "matcher_system", "heliovision.hdl.sim.harness:MatcherSystem", params,
-                      "tb.test_matcher_rtl", [a, b], cfg, extra_sources=[ZBT_SRAM])
-        pairs, skipped = out["pairs"], out["skipped"]
-        n_features, overflow = len(xy), detected["overflow"] + out["overflow"]
+        detected = run_rtl(args.backend, "harris", [a], threshold=args.threshold)
+        feats = harris_features(detected)[0]
+        xy = np.stack([feats["x"], feats["y"]], -1).astype(np.int64)
+        cap = run_rtl(args.backend, "matcher", [a, b], [xy, np.zeros((0, 2), np.int64)], groups=args.groups,
+                      lanes=args.lanes)
+        got = cap.records["matches"]
+        pairs = [{k: int(got[k][j]) for k in matcher.PAIR_DTYPE.names} for j in range(len(got["x"]))]
+        skipped, n_features = cap.counters["skipped"], len(xy)
+        overflow = detected.counters["overflow"] + cap.counters["overflow"]
+        simulation = {"harris": simulation_report(detected), "matcher": simulation_report(cap)}
     arr = np.array([tuple(p[k] for k in matcher.PAIR_DTYPE.names) for p in pairs], matcher.PAIR_DTYPE)
     x2, y2, valid = refine(arr)
     for p, fx, fy, ok in zip(pairs, x2, y2, valid):
         p.update({"x2_refined": round(float(fx), 4), "y2_refined": round(float(fy), 4), "refined": bool(ok)})
-    return {"width": w, "height": h, "backend": args.backend, "threshold": args.threshold,
-            "features": n_features, "skipped": skipped, "overflow": overflow, "count": len(pairs),
-            "pairs": pairs}
+    result = {"width": w, "height": h, "backend": args.backend, "threshold": args.threshold,
+              "features": n_features, "skipped": skipped, "overflow": overflow, "count": len(pairs),
+              "pairs": pairs}
+    if simulation:
+        result["simulation"] = simulation
+    return result
 
 
 def text(result):

@@ -1,11 +1,9 @@
 """``heliovision segment IMAGE``: the colour pipeline (HSV, classes, streaks) on one image."""
 
 import json
-import os
 import pathlib
-import tempfile
 
-from heliovision.sw.backend import BACKENDS, bench_module, stdout_to_stderr
+from heliovision.sw.backend import BACKENDS
 
 NAME = "segment"
 HELP = "run the colour pipeline on an image and print its streak records"
@@ -49,38 +47,29 @@ def read_classes(path):
 
 
 def _rtl(backend, rgb, table, enable):
-    """Records ``(N, 4)`` and the RTL's ``count`` and ``overflow`` from the cocotb bench."""
+    """Records ``(N, 4)``, the RTL's ``overflow`` and the simulation figures."""
     import numpy as np
 
+    from heliovision.sw.backend import run_rtl, simulation_report
     from heliovision.sw.cli import CommandError
 
-    run_pipeline_rtl = bench_module("test_colour_pipeline", backend).run_pipeline_rtl
-    h, w = rgb.shape[:2]
-    with tempfile.TemporaryDirectory() as tmp:
-        image, out = os.path.join(tmp, "image.npy"), os.path.join(tmp, "records.json")
-        np.save(image, rgb)
-        seg = {"image": image, "out": out, "table": table.tolist(), "enable": int(enable)}
-        try:
-            with stdout_to_stderr():
-                run_pipeline_rtl(backend, w, h, segment=seg, seed=0)
-        except Exception as exc:    # a missing simulator, a failed build or a failed run
-            raise CommandError(f"{backend} run failed: {str(exc).splitlines()[0]}") from None
-        with open(out) as f:
-            result = json.load(f)
-    records = np.array(result["records"], np.int64).reshape(-1, 4)
-    if result["count"] != len(records):
-        raise CommandError(f"{backend}: {len(records)} records came out, the core counted {result['count']}")
-    return records, result["overflow"]
+    cap = run_rtl(backend, "colour_pipeline", [rgb], table, enable)
+    got = cap.records["o"]
+    records = np.stack([got[k] for k in ("cls", "row", "first", "last")], -1).reshape(-1, 4)
+    if cap.counters["count"] != len(records):
+        raise CommandError(f"{backend}: {len(records)} records came out, the core counted "
+                           f"{cap.counters['count']}")
+    return records, cap.counters["overflow"], simulation_report(cap)
 
 
 def run(args):
     import cv2
     import numpy as np
 
+    from heliovision.hdl.limits import MAX_HEIGHT, MAX_WIDTH
     from heliovision.hdl.model.colour_class import classify
     from heliovision.hdl.model.hsv import rgb2hsv
     from heliovision.hdl.model.streak import mask_from_streaks, streaks
-    from heliovision.hdl.pixel import MAX_HEIGHT, MAX_WIDTH
     from heliovision.sw.cli import CommandError, read_image
 
     names, table, enable = read_classes(args.classes)
@@ -91,9 +80,9 @@ def run(args):
     if args.backend == "model":
         rec = streaks(classify(rgb2hsv(rgb), table, enable))
         records = np.stack([rec[f].astype(np.int64) for f in ("class", "row", "first", "last")], -1)
-        overflow = 0
+        overflow, simulation = 0, None
     else:
-        records, overflow = _rtl(args.backend, rgb, table, enable)
+        records, overflow, simulation = _rtl(args.backend, rgb, table, enable)
     mask_path = None
     if args.mask:
         from heliovision.sw.components import STREAK_DTYPE
@@ -118,6 +107,7 @@ def run(args):
         "per_class": [int(n) for n in per_class],
         "overflow": int(overflow),
         "mask": mask_path,
+        **({"simulation": simulation} if simulation else {}),
     }
 
 
