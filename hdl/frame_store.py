@@ -22,12 +22,13 @@ class FrameStore(wiring.Component):
     """Write every frame of a grayscale stream into SRAM and offer consecutive pairs for matching.
 
     Pixels are packed four to a 32-bit word, pixel ``x`` in byte ``x % 4``, rows word-aligned.
-    Each frame goes to the next free slot in rotation. A slot is busy while it holds the pair the
-    matcher took (until ``pair_done``), the pair on offer, or the last complete frame (the next
-    pair's template), and the frame just finished is never reused at once: at most six of eight,
-    so a free slot always exists and no frame is lost.
-    When two consecutive frames are complete their pair is offered on ``pair``; a newer pair
-    replaces one the matcher has not taken yet, which counts in ``skipped``.
+    Each frame goes to the next free slot in rotation. A slot is busy while it holds the pair on
+    offer or taken (until ``pair_done``), the pair pending behind it, or the last complete frame (the
+    next pair's template), and the frame just finished is never reused at once: at most six of
+    eight, so a free slot always exists and no frame is lost.
+    When two consecutive frames are complete their pair becomes pending; it is offered on ``pair``
+    once no pair is on offer or taken, so an offer is never withdrawn and the matcher gets the
+    newest pair when it is free. A newer pair replaces a pending one, which counts in ``skipped``.
 
     Parameters
     ----------
@@ -47,7 +48,7 @@ class FrameStore(wiring.Component):
     stored : Out(32)
         Frames completely written.
     skipped : Out(32)
-        Pairs replaced by a newer one before the matcher took them.
+        Pending pairs replaced by a newer one before they were offered.
     frame : Out(16)
         Number of the frame being written (frames are numbered from 0 at reset).
     frames, frame_errors, dropped, error
@@ -78,17 +79,19 @@ class FrameStore(wiring.Component):
         row_addr = Signal(self.addr_bits)            # word address of the current row
         acc = Signal(32)                             # the word being assembled (byte 3 comes last)
 
-        # Slot bookkeeping: the taken pair, the offered pair and the last complete frame.
-        taken_t, taken_s, taken = Signal(range(S)), Signal(range(S)), Signal()
-        offer_t, offer_s = Signal(range(S)), Signal(range(S))
+        # Slot bookkeeping. A pair is offered only while none is taken, so one pair of registers
+        # holds the slots of the pair on offer and then, from the transfer to pair_done, of the
+        # pair taken. The newest pair waits in `pend` until the stream is free: an offer may not
+        # be withdrawn or changed, so a newer pair can only replace the pending one.
+        offer_t, offer_s, taken = Signal(range(S)), Signal(range(S)), Signal()
+        pend_t, pend_s, pend_valid = Signal(range(S)), Signal(range(S)), Signal()
+        pend_tf, pend_sf = Signal(16), Signal(16)
         last_slot, last_frame, last_valid = Signal(range(S)), Signal(16), Signal()
-
-        reoffer = Signal()                           # a newer pair replaced the offer: shown next cycle
-        offered = self.pair.valid | reoffer
+        held = self.pair.valid | taken
 
         def busy(s):
-            return ((taken & ((taken_t == s) | (taken_s == s)))
-                    | (offered & ((offer_t == s) | (offer_s == s)))
+            return ((held & ((offer_t == s) | (offer_s == s)))
+                    | (pend_valid & ((pend_t == s) | (pend_s == s)))
                     | (last_valid & (last_slot == s)))
 
         # The first free slot after `cur` in rotation, never `cur` itself: the frame just finished
@@ -146,28 +149,29 @@ class FrameStore(wiring.Component):
         with m.If(f.eol_bad):
             m.d.sync += waiting.eq(1)
 
-        # Pair on offer and pair taken.
+        # Pair on offer and pair taken (model: hdl/model/frame_store.py, PairStream).
         pair = self.pair
         m.d.comb += [
             pair.payload.template_base.eq(offer_t << self.slot_shift),
             pair.payload.search_base.eq(offer_s << self.slot_shift),
         ]
         with m.If(pair.valid & pair.ready):
-            m.d.sync += [pair.valid.eq(0), taken.eq(1), taken_t.eq(offer_t), taken_s.eq(offer_s)]
+            m.d.sync += [pair.valid.eq(0), taken.eq(1)]
         with m.Elif(self.pair_done):
             m.d.sync += taken.eq(0)
-        with m.If(reoffer):
-            m.d.sync += [pair.valid.eq(1), reoffer.eq(0)]
+        # Offer the pending pair once the stream is free. Waiting for pair_done, not only for the
+        # transfer, is what lets a slow matcher take the newest pair instead of one queued behind it.
+        move = pend_valid & ~held
+        with m.If(move):
+            m.d.sync += [pair.valid.eq(1), offer_t.eq(pend_t), offer_s.eq(pend_s), pend_valid.eq(0),
+                         pair.payload.template_frame.eq(pend_tf), pair.payload.search_frame.eq(pend_sf)]
         with m.If(complete):
             m.d.sync += [self.stored.eq(self.stored + 1), last_slot.eq(cur), last_frame.eq(number),
                          last_valid.eq(1)]
             with m.If(last_valid & (last_frame == (number - 1)[:16])):    # frame numbers wrap
-                m.d.sync += [offer_t.eq(last_slot), offer_s.eq(cur),
-                             pair.payload.template_frame.eq(last_frame),
-                             pair.payload.search_frame.eq(number)]
-                with m.If(pair.valid & ~pair.ready):
-                    # A stream may not change an offered payload: withdraw for one cycle, re-offer.
-                    m.d.sync += [self.skipped.eq(self.skipped + 1), pair.valid.eq(0), reoffer.eq(1)]
-                with m.Else():
-                    m.d.sync += pair.valid.eq(1)
+                # The newest pair becomes pending; one still pending is lost to it.
+                m.d.sync += [pend_t.eq(last_slot), pend_s.eq(cur), pend_tf.eq(last_frame),
+                             pend_sf.eq(number), pend_valid.eq(1)]
+                with m.If(pend_valid & ~move):
+                    m.d.sync += self.skipped.eq(self.skipped + 1)
         return m

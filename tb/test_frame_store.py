@@ -4,7 +4,7 @@ import cocotb
 import numpy as np
 import pytest
 
-from heliovision.hdl.model.frame_store import pack_frame, pairs, slot_geometry
+from heliovision.hdl.model.frame_store import PairStream, pack_frame, pairs, slot_geometry
 from heliovision.hdl.model.pixel import split_frames
 from heliovision.hdl.sim import ZBT_SRAM
 from tb import runner
@@ -23,8 +23,59 @@ def test_model_packing_and_slots():
     assert pairs([True, True, False, True, True, True]) == [(0, 1), (3, 4), (4, 5)]
 
 
+def test_model_pair_stream_never_withdraws_and_offers_the_newest():
+    model = PairStream()
+    model.step(new_pair=(0, 1))
+    assert not model.valid and model.pending == (0, 1)
+    model.step()                                        # offered one edge after it became pending
+    assert model.valid and model.offer == (0, 1)
+    model.step(new_pair=(1, 2))                         # not taken: the offer stays, (1, 2) waits
+    assert model.valid and model.offer == (0, 1) and model.pending == (1, 2)
+    model.step(ready=True)                              # taken
+    assert model.taken and not model.valid
+    model.step(new_pair=(2, 3))                         # replaces (1, 2), which is lost
+    model.step(new_pair=(3, 4))
+    assert model.skipped == 2 and model.pending == (3, 4) and not model.valid
+    model.step(done=True)
+    model.step()                                        # free again: the newest pair is offered
+    assert model.valid and model.offer == (3, 4) and model.pending is None and model.skipped == 2
+
+
+async def _pair_monitor(dut, complete, stop):
+    """Check ``pair`` on every cycle: the stream rule, then valid and frames against the model's
+    :class:`PairStream`, stepped with the frames that complete (``stored``), ``ready`` and ``pair_done``."""
+    from cocotb.triggers import RisingEdge
+
+    order = [k for k, c in enumerate(complete) if c]      # frames in the order they complete
+    model, prev, cycle = PairStream(), None, 0
+    while not stop["done"]:
+        await RisingEdge(dut.clk)
+        now = (bool(dut.pair__valid.value), bool(dut.pair__ready.value), bool(dut.pair_done.value),
+               int(dut.pair__payload.value), int(dut.stored.value))
+        valid, _, _, word, stored = now
+        if prev is not None:
+            p_valid, p_ready, p_done, p_word, p_stored = prev
+            if p_valid and not p_ready and not valid:
+                raise AssertionError(f"pair: valid withdrawn before the transfer at cycle {cycle}")
+            if p_valid and not p_ready and word != p_word:
+                raise AssertionError(f"pair: payload changed before the transfer at cycle {cycle}")
+            new = None
+            if stored != p_stored:                        # a frame completed at the last edge
+                k = order[p_stored]
+                new = ((k - 1) & 0xFFFF, k & 0xFFFF) if k and complete[k - 1] else None
+            model.step(new, p_ready, p_done)
+            got = (word >> 2 * stop["addr_bits"] & 0xFFFF, word >> 2 * stop["addr_bits"] + 16)
+            if valid != model.valid or (valid and got != model.offer):
+                raise AssertionError(f"pair at cycle {cycle}: valid {valid}, frames {got}; the model "
+                                     f"has valid {model.valid}, frames {model.offer}")
+        prev, cycle = now, cycle + 1
+    stop["model_skipped"] = model.skipped
+
+
 async def _matcher(dut, tb, cfg, framing, w, h, taken, stop):
-    """Take each offered pair, read both slots back through port b and check them, then release."""
+    """Take each offered pair, read both slots back through port b and check them, then release.
+
+    With ``hold`` in the configuration the first pair is held until that many frames are stored."""
     from cocotb.triggers import RisingEdge
 
     from heliovision.hdl.frame_store import PairLayout
@@ -49,6 +100,8 @@ async def _matcher(dut, tb, cfg, framing, w, h, taken, stop):
         taken.append((t, s))
         stop["slots"] |= {int(pair["template_base"][0]), int(pair["search_base"][0])}
         for _ in range(int(rng.integers(0, cfg["matcher_delay"] + 1))):
+            await RisingEdge(dut.clk)
+        while len(taken) == 1 and int(dut.stored.value) < cfg.get("hold", 0):
             await RisingEdge(dut.clk)
         for which, frame_no in (("template_base", t), ("search_base", s)):
             base = int(pair[which][0])
@@ -91,7 +144,8 @@ async def _run(dut):
     dut.latency.value = int(np.random.default_rng(cfg["seed"]).integers(1, 5))
     dut.pair_done.value = 0
     await tb.reset()
-    taken, stop = [], {"done": False, "busy": False, "slots": set()}
+    taken, stop = [], {"done": False, "busy": False, "slots": set(), "addr_bits": cfg["addr_bits"]}
+    monitor = cocotb.start_soon(_pair_monitor(dut, complete, stop))
     matcher = cocotb.start_soon(_matcher(dut, tb, cfg, framing, w, h, taken, stop))
     src = streams.Source(dut, "i", pack(PixelLayout(8), data=data, sof=sof, eol=eol), tb._pause(1, 4093))
     await streams.run(dut.clk, [src], [], timeout=40 * len(data) + 1000)
@@ -103,11 +157,13 @@ async def _run(dut):
         await ClockCycles(dut.clk, 50)
     stop["done"] = True
     await ClockCycles(dut.clk, 5)
-    if matcher.done() and matcher.exception():
-        raise matcher.exception()
+    for task in (monitor, matcher):
+        if task.done() and task.exception():
+            raise task.exception()
     it = iter(expected)
     assert all(p in it for p in taken), f"pairs taken {taken} are not in order among {expected}"
     compare_values("pairs taken + skipped", len(expected), len(taken) + int(dut.skipped.value))
+    compare_values("skipped (model)", stop["model_skipped"], int(dut.skipped.value))
     compare_values("stored", sum(complete), int(dut.stored.value))
     compare_values("frames", len(framing.frames), int(dut.frames.value))
     compare_values("frame_errors", framing.errors, int(dut.frame_errors.value))
@@ -118,6 +174,8 @@ async def _run(dut):
         assert int(dut.skipped.value) > 0, "the slow matcher skipped no pair: the test tests nothing"
     if cfg.get("all_slots"):
         compare_values("slots read back", 8, len(stop["slots"]))
+    if cfg.get("hold"):
+        assert taken and taken[0] == (0, 1), f"the first pair taken is {taken[:1]}, not (0, 1)"
 
 
 run_frame_store = cocotb.test()(_run)
@@ -141,6 +199,12 @@ def test_rtl_every_frame_reads_back_from_every_slot(sim, pattern):
 
 def test_rtl_slow_matcher_skips_pairs(sim):
     _sim(sim, [22, 10], kinds=KINDS, pattern="light", matcher_delay=2000, seed=62, expect_skips=True)
+
+
+def test_rtl_held_pair_is_never_overwritten(sim):
+    """The matcher holds the first pair while all twelve frames are written (the rotation passes its
+    slots after seven) and only then reads it back: both of its slots must be intact."""
+    _sim(sim, [22, 10], kinds=KINDS, pattern="none", matcher_delay=0, seed=64, hold=len(KINDS))
 
 
 def test_rtl_resynchronises_after_frame_errors(sim):
