@@ -64,6 +64,8 @@ async def _run(dut):
             compare_values(f"{p}_reads", reads, int(getattr(dut, f"{p}_reads").value))
             compare_values(f"{p}_writes", writes, int(getattr(dut, f"{p}_writes").value))
     cyc = tb.transfer_cycles
+    if cfg.get("fair"):
+        check_round_robin(cyc, {p: int(getattr(dut, f"{p}_stalls").value) for p in "ab"})
     lat = {}
     for p in "ab":
         read_at = np.array(cyc[f"{p}__req"])[~reqs["ab".index(p)]["we"]]
@@ -77,9 +79,28 @@ async def _run(dut):
 run_sram = cocotb.test()(_run)
 
 
+def check_round_robin(cycles, stalls):
+    """Each request's wait for its grant, from the transfer cycles of sources that never pause.
+
+    Such a source offers word i from the cycle after word i - 1 was taken (word 0 from cycle 1), so
+    the cycles between are the wait; docs/sram.md promises a grant within 2 cycles (a wait of at most
+    1) to a port that stays eligible, and the stall counters must add up to the waits.
+    """
+    for p in "ab":
+        taken = np.array(cycles[f"{p}__req"])
+        wait = np.diff(taken, prepend=0) - 1
+        worst = int(wait.argmax())
+        if wait[worst] > 1:
+            raise AssertionError(f"port {p}: request {worst} waited {wait[worst]} cycles for its grant "
+                                 f"(docs/sram.md: granted within 2 cycles)")
+        if stalls[p] != int(wait.sum()):
+            raise AssertionError(f"port {p}: {p}_stalls is {stalls[p]}, the requests waited "
+                                 f"{int(wait.sum())} cycles")
+
+
 def _sim(sim, **cfg):
-    runner.run(sim, "sram_system", "heliovision.hdl.sim.harness:SRAMSystem", {"addr_bits": ADDR_BITS}, "tb.test_sram",
-               env={"span": 64, "writes": 0.5, "count": 600, **cfg}, extra_sources=[ZBT_SRAM])
+    runner.run(sim, "sram_system", "heliovision.hdl.sim.harness:SRAMSystem", {"addr_bits": ADDR_BITS},
+               "tb.test_sram", env={"span": 64, "writes": 0.5, "count": 600, **cfg}, extra_sources=[ZBT_SRAM])
 
 
 def test_model_applies_byte_enables_in_order():
@@ -101,6 +122,11 @@ def test_rtl_latency_extremes(sim, latency):
 
 def test_rtl_recovers_from_reset_mid_traffic(sim):
     _sim(sim, pattern="random", latency=3, seed=55, reset_mid_traffic=True)
+
+
+def test_rtl_round_robin_serves_both_ports(sim):
+    """Both ports request on every cycle and take every response: they must alternate."""
+    _sim(sim, pattern="none", latency=3, seed=57, count=300, fair=True)
 
 
 def test_scoreboard_catches_corrupted_read(sim):
