@@ -9,6 +9,7 @@ from heliovision.hdl.model.hsv import rgb2hsv
 from heliovision.hdl.model.streak import streaks
 from tb import images, runner
 from tb.references import opencv_streaks
+from tb.scoreboard import compare_records, compare_values
 from tb.stimulus import TEST_CLASSES, threshold_word
 
 
@@ -64,5 +65,15 @@ def test_rtl_matches_model_under_stalls(sim):
     run_pipeline_rtl(sim, 40, 24, frames=4, pattern="random", seed=53)
 
 
-def test_rtl_full_vga_frame(sim):
-    run_pipeline_rtl(sim, 640, 480, frames=1, pattern="light", seed=54)
+def test_freerun_vga_frames(sim):
+    """Two 640 × 480 frames through the free-running harness, with idle cycles and back-pressure."""
+    from heliovision.hdl.sim import capture
+    from tb.streak_check import FIELDS
+
+    frames = [images.colour_discs(480, 640, 54 + j) for j in range(2)]
+    table, enable = threshold_table(TEST_CLASSES)
+    cap = capture.colour_pipeline(sim, frames, table, enable, pause={"i": 20, "o": 40}, seed=54)
+    exp = np.concatenate([model_streaks(f) for f in frames])
+    compare_records("streaks", exp, {f: cap.records["o"][k] for k, f in FIELDS.items()}, list(FIELDS.values()))
+    compare_values("overflow", 0, cap.counters["overflow"])
+    compare_values("stream-rule violations", 0, cap.counters["violations"])

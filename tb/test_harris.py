@@ -6,11 +6,16 @@ import cocotb
 import cv2
 import numpy as np
 import pytest
+from amaranth import Module
+from amaranth.lib import wiring
+from amaranth.lib.wiring import connect
 
 from heliovision.hdl.model import harris as model
 from heliovision.hdl.model.pixel import split_frames
+from heliovision.hdl.sim import capture
 from tb import images, runner
 from tb.faults import transfers
+from tb.scoreboard import compare_frames, compare_records, compare_values
 
 KINDS = ["texture", "noise", "edges", "checkerboard", "flat", "black", "white"]
 
@@ -63,14 +68,9 @@ def test_model_features_are_repeatable_under_shift():
     assert len(pa & pb) >= 0.9 * min(len(pa), len(pb)) > 20
 
 
-def test_model_runs_a_vga_frame_quickly():
-    import time
-
-    img = images.make("texture", 480, 640, 0)
-    t0 = time.perf_counter()
-    model.features(img)
-    assert len(model.features(img)) > 1000
-    assert time.perf_counter() - t0 < 2.0
+def test_model_finds_many_features_in_a_vga_frame():
+    """Its speed is a `make bench` figure (harris.model_ms_per_frame), not asserted here."""
+    assert len(model.features(images.make("texture", 480, 640, 0))) > 1000
 
 
 # --- RTL -----------------------------------------------------------------------------------------
@@ -80,7 +80,6 @@ async def _run(dut):
     from heliovision.hdl.pixel import PixelLayout
     from heliovision.hdl.sim.payload import pack
     from tb.coretb import CoreTB, config, report
-    from tb.scoreboard import compare_frames, compare_values
 
     cfg = config()
     w, h = cfg["size"]
@@ -178,8 +177,42 @@ def test_rtl_smallest_and_largest_sizes(sim, size):
     _sim(sim, size, kinds=["noise", "texture"], pattern="light", seed=25)
 
 
-def test_rtl_full_vga_frame(sim):
-    _sim(sim, [640, 480], kinds=["texture"], pattern="light", seed=26)
+def _check_capture(cap, frames, stream=None, threshold=1, nms=True):
+    """Compare a free-running capture (hdl/sim/capture.py) with the model, frame by frame."""
+    h, w = frames[0].shape
+    data, sof, eol = stream if stream is not None else capture.transfers(frames)
+    framing = split_frames(data, sof, eol, w, h)
+    got = capture.harris_features(cap)
+    compare_values("frames with an end-of-frame record", len(framing.frames), len(got))
+    for j, (f, r) in enumerate(zip(framing.frames, framing.received)):
+        exp = model.features(f, threshold, nms, r)
+        compare_records(f"harris features, frame {j}", exp, got[j], ["x", "y", "strength"])
+    if "response" in cap.records:
+        resp = cap.records["response"]["data"].reshape(-1, h, w)
+        compare_frames("harris response", np.stack([model.response(f, r)[0] for f, r in
+                                                     zip(framing.frames, framing.received)]), resp)
+    compare_values("stream-rule violations", 0, cap.counters["violations"])
+    compare_values("frame_errors", framing.errors, cap.counters["frame_errors"])
+
+
+def test_freerun_vga_frames(sim):
+    """Three 640 × 480 frames through the free-running harness, with idle cycles and back-pressure
+    from inside it: features and the response image equal the model's."""
+    frames = [images.make(k, 480, 640, 26 + j) for j, k in enumerate(["texture", "noise", "edges"])]
+    cap = capture.harris(sim, frames, response=True, pause={"i": 20, "response": 30, "features": 60}, seed=26)
+    _check_capture(cap, frames)
+
+
+def test_freerun_framing_faults_and_threshold(sim):
+    """The free-running source carries faulty framing too; resynchronisation and threshold as in the
+    per-cycle bench."""
+    cfg = {"size": [48, 30], "seed": 29, "kinds": ["texture", "noise", "texture", "edges"],
+           "faults": [None, "short", "long", None]}
+    stream = transfers(cfg)
+    frames = [images.make("texture", 30, 48, 0)]
+    cap = capture.harris(sim, stream=stream, width=48, height=30, threshold=30, nms=False, response=True,
+                         pause={"i": 60, "response": 60, "features": 120}, seed=29)
+    _check_capture(cap, frames, stream, threshold=30, nms=False)
 
 
 def test_scoreboard_catches_corrupted_response(sim):
@@ -214,6 +247,42 @@ def test_cli_features_rtl_equals_model(sim, tmp_path, capsys):
     code, out, err = _features_cli(tmp_path, capsys, tmp_path / "scene.png", "--backend", sim)
     assert code == 0, err
     assert out["backend"] == sim and out["features"] == ref["features"] and out["count"] > 0
+
+
+class MisplacedHarris(wiring.Component):
+    """Harris with a deliberate bug: bit 0 of every feature's x is inverted."""
+
+    def __init__(self, **params):
+        from heliovision.hdl.harris import Harris
+
+        self.core = Harris(**params)
+        super().__init__(dict(self.core.signature.members))
+
+    def elaborate(self, platform):
+        m = Module()
+        m.submodules.core = core = self.core
+        connect(m, wiring.flipped(self.i), core.i)
+        connect(m, core.response, wiring.flipped(self.response))
+        m.d.comb += [self.features.valid.eq(core.features.valid), core.features.ready.eq(self.features.ready),
+                     self.features.payload.eq(core.features.payload),
+                     self.features.payload.word.x.eq(core.features.payload.word.x ^ 1),
+                     core.threshold.eq(self.threshold)]
+        for name in ("frame_features", "overflow", "frames", "frame_errors", "dropped", "error"):
+            m.d.comb += getattr(self, name).eq(getattr(core, name))
+        return m
+
+
+def test_cli_shows_what_a_wrong_rtl_produced(sim, tmp_path, capsys, monkeypatch):
+    """The RTL backend reports the RTL's output, not a comparison: a broken core's features reach the
+    user as they came out."""
+    img = images.make("texture", 24, 40, 10)
+    cv2.imwrite(str(tmp_path / "scene.png"), img)
+    _, ref, _ = _features_cli(tmp_path, capsys, tmp_path / "scene.png")
+    monkeypatch.setattr(capture, "HARRIS", "tb.test_harris:MisplacedHarris")
+    code, out, err = _features_cli(tmp_path, capsys, tmp_path / "scene.png", "--backend", sim)
+    assert code == 0, err
+    assert [(f["x"] ^ 1, f["y"], f["strength"]) for f in out["features"]] == \
+        [(f["x"], f["y"], f["strength"]) for f in ref["features"]] and ref["count"] > 0
 
 
 @pytest.mark.parametrize("args,message", [

@@ -4,7 +4,6 @@ The RTL (dispatcher and processing elements) is not built yet; these tests cover
 software refinement that define it.
 """
 
-import time
 
 import cv2
 import numpy as np
@@ -144,10 +143,10 @@ def test_subpixel_refinement_improves_on_whole_pixels():
     assert err < 0.8 * equi, (err, equi)
 
 
-def test_model_matches_2000_features_quickly():
+def test_model_matches_2000_features_of_a_vga_pair():
+    """Its speed is a `make bench` figure (matcher.model_s_2000_vga), not asserted here."""
     a, b = _shifted_pair(2, 1, 6, 480, 640)
     feats = harris.features(a)
     feats = np.concatenate([feats] * (2000 // len(feats) + 1))[:2000]
-    t0 = time.perf_counter()
     pairs, _ = matcher.match(a, b, feats)
-    assert len(pairs) > 1900 and time.perf_counter() - t0 < 3.0
+    assert len(pairs) > 1900

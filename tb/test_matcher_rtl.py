@@ -14,8 +14,9 @@ import pytest
 
 from heliovision.hdl.model import harris, matcher
 from heliovision.hdl.model.pixel import frame_to_transfers
-from heliovision.hdl.sim import ZBT_SRAM
+from heliovision.hdl.sim import ZBT_SRAM, capture
 from tb import images, runner
+from tb.scoreboard import compare_records, compare_values
 
 
 def scenario(cfg):
@@ -66,7 +67,6 @@ async def _run(dut):
     from heliovision.hdl.ssd_group import MatchLayout
     from tb import streams
     from tb.coretb import CoreTB, config, report
-    from tb.scoreboard import compare_records, compare_values
 
     cfg = config()
     frames, feats = scenario(cfg)
@@ -161,9 +161,9 @@ def _sim(sim, size, groups=1, lanes=4, buffer_depth=8192, **cfg):
                env={"size": size, "buffer_depth": buffer_depth, **cfg}, extra_sources=[ZBT_SRAM])
 
 
-# Five configurations (each a Verilator build of up to two minutes): 70 × 40 frames, whose width is
-# not a multiple of 4, with 4 lanes × 1 group, 8 × 2 with a 16-entry buffer and 16 × 2; 1021 × 33
-# with 16 × 2; and VGA (make sim only).
+# Four cocotb configurations (each a Verilator build of up to two minutes): 70 × 40 frames, whose
+# width is not a multiple of 4, with 4 lanes × 1 group, 8 × 2 with a 16-entry buffer and 16 × 2;
+# 1021 × 33 with 16 × 2. Free-running: 70 × 40 with 16 × 2, and VGA with 16 × 4.
 SMALL = [70, 40]
 
 
@@ -210,13 +210,39 @@ def test_scoreboard_catches_a_corrupted_match(sim):
         _sim(sim, SMALL, 1, 4, frames=2, max_features=3, pattern="none", seed=85, corrupt=True)
 
 
-@pytest.mark.long
-def test_rtl_vga_pair(sim):
-    """One 640 × 480 pair with more than 1,000 Harris features, four groups of 16 lanes.
+def _check_capture(cap, frames, feats):
+    """Compare a free-running capture (hdl/sim/capture.py) with the model, pair by pair."""
+    got = cap.records["matches"]
+    fields = list(matcher.PAIR_DTYPE.names)
+    pos, skipped = 0, 0
+    for _cycle, _name, t, count in cap.events:
+        exp, skip = expected_matches(frames, feats, t)
+        compare_values(f"matches of frame {t}", len(exp), count)
+        compare_records(f"matches of frame {t}", exp, {k: v[pos:pos + count] for k, v in got.items()}, fields)
+        pos, skipped = pos + count, skipped + skip
+    compare_values("pairs matched", len(frames) - 1, len(cap.events))
+    compare_values("matches outside any pair", pos, len(got["x"]))
+    compare_values("skipped", skipped, cap.counters["skipped"])
+    compare_values("stream-rule violations", 0, cap.counters["violations"])
+    return pos
 
-    About 1.75 M cycles: 5.5 minutes under Verilator, too long for `make test`; `make sim` runs it.
-    """
-    _sim(sim, [640, 480], 4, 16, frames=2, pattern="light", seed=84, min_features=1000)
+
+def test_freerun_pairs_under_back_pressure(sim):
+    """Three frames through the free-running harness with idle cycles on both sources and a slow
+    consumer of matches (the configuration of the CLI test: one build for both)."""
+    cfg = {"size": SMALL, "frames": 3, "seed": 88, "max_features": 10}
+    frames, feats = scenario(cfg)
+    cap = capture.matcher(sim, frames, feats, groups=2, lanes=16, latency=2,
+                          pause={"i": 40, "features": 80, "matches": 200}, seed=88)
+    assert _check_capture(cap, frames, feats) >= 15
+
+
+def test_freerun_vga_pair(sim):
+    """One 640 × 480 pair with more than 1,000 Harris features, four groups of 16 lanes: 1.4 M cycles
+    in seconds under Verilator (`make sim` also runs it under Icarus)."""
+    frames, feats = scenario({"size": [640, 480], "frames": 2, "seed": 84})
+    cap = capture.matcher(sim, frames, feats, groups=4, lanes=16, pause={"i": 10, "matches": 10}, seed=84)
+    assert _check_capture(cap, frames, feats) >= 1000
 
 
 # --- command line --------------------------------------------------------------------------------

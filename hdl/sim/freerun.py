@@ -31,6 +31,7 @@ import os
 import pathlib
 import subprocess
 import tempfile
+import time
 
 from amaranth.hdl import Shape
 from amaranth.lib import stream, wiring
@@ -441,17 +442,15 @@ class FreeRun:
         return result
 
     def _execute(self, binary, args, tmp, total, capture):
-        import time
-
-        cmd = ["vvp", "-n", str(binary), *args] if self.sim.name == "icarus" else [str(binary), *args]
         if self.sim.name == "icarus":
-            cmd[0] = str(pathlib.Path(self.sim.binary).with_name("vvp"))
+            cmd = [str(pathlib.Path(self.sim.binary).with_name("vvp")), "-n", str(binary), *args]
+        else:
+            cmd = [str(binary), *args]
         log = tmp / "sim.log"
         self.progress.step(f"simulating {total:,} input words")
         t0 = time.perf_counter()
-        with open(log, "w") as fh:
-            proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=fh, text=True,
-                                    env={**os.environ, **self.sim.env})
+        with open(log, "w") as fh, subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=fh, text=True,
+                                                    env={**os.environ, **self.sim.env}) as proc:
             for line in proc.stdout:
                 if line.startswith("hv-progress"):
                     cyc = int(line.split()[1])
