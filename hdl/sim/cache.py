@@ -65,19 +65,25 @@ def factory(spec):
     return getattr(importlib.import_module(module), attr)
 
 
-def verilog(core, spec, params):
+def verilog(core, spec, params, describe=None):
     """Path of the Verilog of ``factory(spec)(**params)`` with top module ``core``, converted once.
 
     ``spec`` is ``"package.module:attr"``; a spec outside the gateware (a test's deliberately broken
-    core) is part of the name, so it never shares a file with the real core.
+    core) is part of the name, so it never shares a file with the real core. With ``describe``, a
+    function of the component returning JSON data, that data is kept beside the Verilog (same name,
+    ``.json``) from the one instance converted, and returned as the second of a pair.
     """
     module = pathlib.Path(importlib.import_module(spec.partition(":")[0]).__file__).resolve()
     outside = "" if HDL in module.parents else hashlib.sha1(module.read_bytes()).hexdigest()
     name = config_name(core, {"params": params, "factory": spec, "outside": outside})
     path = root() / "verilog" / f"{name}.v"
+    side = path.with_suffix(".json")
     with locked(path):
-        if not path.exists():
+        if not path.exists() or (describe and not side.exists()):
+            component = factory(spec)(**params)
+            if describe:
+                side.write_text(json.dumps(describe(component)))
             tmp = path.with_suffix(f".{os.getpid()}.tmp")
-            tmp.write_text(to_verilog(factory(spec)(**params), core))
+            tmp.write_text(to_verilog(component, core))
             tmp.replace(path)
-    return path
+    return (path, json.loads(side.read_text())) if describe else path

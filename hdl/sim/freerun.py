@@ -349,18 +349,18 @@ class FreeRun:
         self.core, self.spec, self.params = core, spec, params
         self.events, self.until, self.waves = dict(events or {}), tuple(until), waves
         self.extra_sources = [pathlib.Path(p) for p in extra_sources]
-        component = cache.factory(spec)(**params)
-        component._MustUse__silence = True          # only its signature is needed here
-        self.ports = ports(component)
         self.progress = Progress(f"{core} on {self.sim.name}")
+        self.progress.step("converting to Verilog")
+        self.source, described = cache.verilog(core, spec, params,
+                                               describe=lambda c: dataclasses.asdict(ports(c)))
+        self.ports = Ports(**described)
         self._binary = None
 
     def build(self):
         """Convert and compile (once per configuration; later calls and processes reuse it)."""
         if self._binary:
             return self._binary
-        self.progress.step("converting to Verilog")
-        src = cache.verilog(self.core, self.spec, self.params)
+        src = self.source
         text = harness_verilog(self.core, self.ports, self.events, self.until)
         sources = [src, *self.extra_sources]
         key = hashlib.sha1(text.encode() + b"".join(p.read_bytes() for p in sources)
