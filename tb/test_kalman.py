@@ -1,5 +1,5 @@
-"""Per-dot Kalman filter (heliovision.sw.kalman), SORT (heliovision.sw.sort) and the two-dot tracker (heliovision.sw.target),
-including the paper's Fig. 6 re-entry case and the abrupt-jump case of §VI.E."""
+"""Per-dot Kalman filter (heliovision.sw.kalman), SORT (heliovision.sw.sort) and the two-dot tracker
+(heliovision.sw.target), including the paper's Fig. 6 re-entry case and the abrupt-jump case of §VI.E."""
 
 import numpy as np
 import pytest

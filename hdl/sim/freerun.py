@@ -21,7 +21,8 @@ the core's signature:
 
 The run ends when every source is drained and ``until`` (a Verilog expression over the harness's
 counters: ``<sink>_marked``, ``<sink>_count``, ``<event>_count`` and the core's outputs) reaches
-``target`` (each expression its own), ``settle`` cycles later; or at ``max_cycles``, reported as a timeout. The same harness
+``target`` (each expression its own), ``settle`` cycles later; or at ``max_cycles``, reported as a
+timeout. The same harness
 runs under Icarus (its own clock) and Verilator (a small C++ main that toggles the clock).
 """
 
@@ -236,7 +237,8 @@ def harness_verilog(core, p, events=None, until=()):
               f"                {name}_count = {name}_count + 1;",
               f"                if ({name}_mark >= {p.sinks[name]} || {name}_payload[{name}_mark])",
               f"                    {name}_marked = {name}_marked + 1;",
-              f"                if ({name}_fd) $fwrite({name}_fd, \"%u\", {{cycle, {_pad(p.sinks[name])}{name}_payload}});",
+              f"                if ({name}_fd)",
+              f"                    $fwrite({name}_fd, \"%u\", {{cycle, {_pad(p.sinks[name])}{name}_payload}});",
               "            end",
               f"            {name}_hold = {name}_valid && !{name}_ready;",
               f"            {name}_last = {name}_payload;",
@@ -286,8 +288,9 @@ def harness_verilog(core, p, events=None, until=()):
     v += [f"                    $fwrite(fd_counters, \"{k} %0d\\n\", {e});" for k, e in stats]
     v += ["                    $fclose(fd_counters);", "                end"]
     v += [f"                if ({n}_fd) $fclose({n}_fd);" for n in p.sinks]
-    v += ["                if (fd_events) $fclose(fd_events);", "                if (fd_protocol) $fclose(fd_protocol);",
-          "                $finish;", "            end", "        end", "    end", "endmodule", ""]
+    v += ["                if (fd_events) $fclose(fd_events);",
+          "                if (fd_protocol) $fclose(fd_protocol);", "                $finish;",
+          "            end", "        end", "    end", "endmodule", ""]
     return "\n".join(v)
 
 

@@ -1,7 +1,10 @@
 """Colour pipeline: RGB → HSV, the streak finder alone and the integrated pipeline (Verilator, no stalls)."""
 
 from tb.bench.simulate import measure
-from tb.test_streak import KINDS, SIZE
+
+#: The streak finder's test configuration (tb/test_streak.py), so that the bench reuses its build.
+SIZE = [40, 24]
+KINDS = ["discs", "full", "edges", "stripes", "empty", "discs"]
 
 FIGURES = {
     "colour.hsv.cycles_per_pixel": "RGB->HSV: cycles per pixel after pipeline fill, no stalls (target 1.00)",
@@ -18,8 +21,9 @@ FIGURES = {
 
 def run():
     hsv = measure("verilator", "hsv", "heliovision.hdl.hsv:RGBToHSV", {}, "tb.test_hsv", pattern="none", seed=1)
-    streak = measure("verilator", "streak", "heliovision.hdl.streak:StreakFinder", {"width": SIZE[0], "height": SIZE[1]},
-                     "tb.test_streak", size=SIZE, kinds=KINDS, pattern="none", seed=1)
+    streak = measure("verilator", "streak", "heliovision.hdl.streak:StreakFinder",
+                     {"width": SIZE[0], "height": SIZE[1]}, "tb.test_streak", size=SIZE, kinds=KINDS,
+                     pattern="none", seed=1)
     pipe = measure("verilator", "colour_pipeline", "heliovision.hdl.colour_pipeline:ColourPipeline",
                    {"width": 640, "height": 480}, "tb.test_colour_pipeline",
                    size=[640, 480], frames=1, pattern="none", seed=1)
