@@ -4,7 +4,7 @@ import cv2
 import numpy as np
 import pytest
 
-from heliovision.hdl.model.hsv import HUE_TABLE, SAT_TABLE, rgb2hsv
+from heliovision.hdl.model.hsv import HUE_TABLE, SAT_TABLE, SHIFT, hue_numerator, rgb2hsv
 from heliovision.hdl.model.pixel import frame_to_transfers
 from tb import images, runner
 from tb.scoreboard import compare_frames
@@ -42,11 +42,74 @@ def test_model_rejects_bad_input():
         rgb2hsv(np.zeros((4, 4), np.float32))
 
 
+def tie_classes():
+    """Where S and H round a tie (an exact ``.5`` before the shift), from the arithmetic of docs/hsv.md.
+
+    S ties depend only on ``(v, d)``: ``d·SAT[v]`` is ``2¹¹`` modulo ``2¹²``. H ties depend only on
+    ``(n, d)``: ``n·HUE[d]`` is ``2¹¹`` modulo ``2¹²``, for the numerators a sextant can produce,
+    ``−d ≤ n < 5d`` (R: ``g − b``; G: ``2d + b − r`` up to ``3d``; B: ``4d + r − g``).
+    Returns ``(s_ties, h_ties)``: arrays of ``(v, d)`` and of ``(n, d)``.
+    """
+    half, mask = 1 << (SHIFT - 1), (1 << SHIFT) - 1
+    v, d = np.meshgrid(np.arange(256), np.arange(256), indexing="ij")
+    s_ties = np.argwhere((d <= v) & ((d * SAT_TABLE[v]) & mask == half))
+    n, d = np.meshgrid(np.arange(-255, 1276), np.arange(256), indexing="ij")
+    h = (n >= -d) & (n < 5 * d) & ((n * HUE_TABLE[d]) & mask == half)
+    h_ties = np.stack([n[h], d[h]], -1)
+    return s_ties, h_ties
+
+
+def tie_colours(seed, count):
+    """``count`` RGB colours that each round a tie in S or H, every tie class in turn (S and H
+    alternately), each time with a new random value and channel order where the class allows."""
+    rng = np.random.default_rng(seed)
+    s_ties, h_ties = tie_classes()
+    out = []
+    for j in range(count):
+        if j % 2 == 0:                               # S tie (v, d): max v, min v - d, one between
+            v, d = s_ties[(j // 2) % len(s_ties)]
+            rgb = rng.permutation([v, v - d, rng.integers(v - d, v + 1)])
+        else:                                        # H tie (n, d) in its sextant
+            n, d = h_ties[(j // 2) % len(h_ties)]
+            v = int(rng.integers(d, 256))
+            lo = v - d
+            if n <= d:                               # R max: n = g - b
+                rgb = [v, lo + n, lo] if n >= 0 else [v, lo, lo - n]
+            elif n <= 3 * d:                         # G max: n = 2d + b - r
+                t = n - 2 * d
+                rgb = [lo, v, lo + t] if t >= 0 else [lo - t, v, lo]
+            else:                                    # B max: n = 4d + r - g
+                t = n - 4 * d
+                rgb = [lo + t, lo, v] if t >= 0 else [lo, lo - t, v]
+        out.append(rgb)
+    return np.array(out, dtype=np.uint8)
+
+
+def test_model_rounds_every_tie_up():
+    """The tie colours are ties, cover every tie class, and S and H round them up (docs/hsv.md)."""
+    s_ties, h_ties = tie_classes()
+    assert len(s_ties) > 300 and len(h_ties) > 200 and (h_ties[:, 0] < 0).any()
+    rgb = tie_colours(5, 2 * max(len(s_ties), len(h_ties)))
+    x = rgb.astype(np.int64)
+    v, d = x.max(-1), x.max(-1) - x.min(-1)
+    n = hue_numerator(x[:, 0], x[:, 1], x[:, 2], v, d)
+    s_num, h_num = d * SAT_TABLE[v], n * HUE_TABLE[d]
+    half, mask = 1 << (SHIFT - 1), (1 << SHIFT) - 1
+    s_tie, h_tie = (s_num & mask) == half, (h_num & mask) == half
+    assert (s_tie[0::2]).all() and (h_tie[1::2]).all(), "a constructed colour is not a tie"
+    assert len(set(zip(v[0::2], d[0::2]))) == len(s_ties) and len(set(zip(n[1::2], d[1::2]))) == len(h_ties)
+    # A tie is k + 1/2 exactly: up is k + 1, with k the floor (towards -inf for negative hues).
+    hsv = rgb2hsv(rgb).astype(np.int64)
+    assert (hsv[s_tie, 1] == (s_num[s_tie] >> SHIFT) + 1).all()
+    assert (hsv[h_tie, 0] == ((h_num[h_tie] >> SHIFT) + 1) % 256).all()
+
+
 # --- RTL -----------------------------------------------------------------------------------------
 
 def stimulus(seed):
-    """Frames of random colours, the corner cases (greys, ties between channels, pure hues) and a
-    disc scene: 4,608 pixels."""
+    """Frames of random colours, the corner cases (greys, ties between channels, pure hues), a
+    disc scene and the rounding ties of S and H (:func:`tie_colours`, every class twice or more):
+    6,144 pixels."""
     rng = np.random.default_rng(seed)
     random = rng.integers(0, 256, (32, 48, 3), dtype=np.uint8)
     v = rng.integers(0, 256, (32, 48, 1))
@@ -54,7 +117,8 @@ def stimulus(seed):
                            np.concatenate([v, v, rng.integers(0, 256, (32, 48, 1))], -1)[10:21],
                            np.concatenate([v, rng.integers(0, 256, (32, 48, 1)), v], -1)[21:27],
                            np.concatenate([rng.integers(0, 256, (32, 48, 1)), v, v], -1)[27:]])
-    return np.stack([random, ties.astype(np.uint8), images.colour_discs(32, 48, seed)])
+    rounding = tie_colours(seed, 32 * 48).reshape(32, 48, 3)
+    return np.stack([random, ties.astype(np.uint8), images.colour_discs(32, 48, seed), rounding])
 
 
 async def _run(dut):
