@@ -18,9 +18,9 @@ FIGURES = {}
 for _s in ("icarus", "verilator"):
     FIGURES[f"sim.{_s}.harris_cycles_per_s"] = f"{_s}: Harris 640x480, free-running harness, cycles/s"
     FIGURES[f"sim.{_s}.correlator_cycles_per_s"] = (
-        f"{_s}: frame store + matcher (1 group x 4 lanes) + SRAM model, VGA pair, free-running, cycles/s")
+        f"{_s}: frame store + matcher (1 group x 4 lanes) + SRAM model, free-running, cycles/s")
     FIGURES[f"sim.{_s}.cocotb_cycles_per_s"] = f"{_s}: RGB->gray 640x480 driven per cycle by cocotb, cycles/s"
-FIGURES["sim.verilator.correlator_l16_g4_cycles_per_s"] = "verilator: the same with 4 groups x 16 lanes, cycles/s"
+FIGURES["sim.verilator.correlator_l16_g4_cycles_per_s"] = "verilator: the same, 4 groups x 16 lanes, VGA pair, cycles/s"
 FIGURES["sim.match_vga_verilator_cold_s"] = "heliovision match A B --backend verilator, 640x480, empty cache, s"
 FIGURES["sim.match_vga_verilator_warm_s"] = "  the same once built, s"
 FIGURES["sim.match_64x32_icarus_cold_s"] = "heliovision match A B --backend icarus, 64x32, empty cache, s"
@@ -52,11 +52,13 @@ def run():
     vga = [images.make("texture", 480, 640, k) for k in range(3)]
     a, b = _pair(480, 640)
     feats = harris.features(a)
-    for sim, frames, n_feat in (("verilator", vga, 300), ("icarus", vga[:1], 40)):
+    # Icarus simulates the correlator at a few thousand cycles per second: a 160x120 pair for it.
+    for sim, frames, pair, n_feat in (("verilator", vga, (a, b), 300), ("icarus", vga[:1], _pair(120, 160), 10)):
         out[f"sim.{sim}.harris_cycles_per_s"] = _rate(capture.harris(sim, frames))
-        keep = feats[np.linspace(0, len(feats) - 1, n_feat).astype(int)]
+        f = harris.features(pair[0])
+        keep = f[np.linspace(0, len(f) - 1, n_feat).astype(int)]
         xy = np.stack([keep["x"], keep["y"]], -1).astype(np.int64)
-        cap = capture.matcher(sim, [a, b], [xy, np.zeros((0, 2), np.int64)])
+        cap = capture.matcher(sim, list(pair), [xy, np.zeros((0, 2), np.int64)])
         out[f"sim.{sim}.correlator_cycles_per_s"] = _rate(cap)
         r = measure(sim, "rgb2gray", "heliovision.hdl.rgb2gray:RGBToGray", {}, "tb.test_rgb2gray",
                     size=[480, 640], kinds=["texture"], pattern="none", seed=1)
