@@ -1,5 +1,6 @@
 """Every core with the parameters ``make verilog`` and ``make lint`` build it with."""
 
+from heliovision.hdl.camera import CameraIngress
 from heliovision.hdl.colour_class import ColourClassifier
 from heliovision.hdl.colour_pipeline import ColourPipeline
 from heliovision.hdl.frame_store import FrameStore
@@ -15,6 +16,7 @@ from heliovision.hdl.window import WindowGenerator
 
 #: name → factory of the component at its default (paper) parameters.
 CORES = {
+    "camera": lambda: CameraIngress(width=640, height=480),
     "rgb2gray": RGBToGray,
     "hsv": RGBToHSV,
     "colour_class": ColourClassifier,

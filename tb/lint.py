@@ -21,6 +21,8 @@ WAIVED = {
 #: UNUSEDSIGNAL is waived for Amaranth temporaries (``$N``: unused carry bits) and for the named
 #: wires it keeps for debugging (aliases of used logic), never for an input port of its module.
 #: DECLFILENAME is waived for submodules, which Amaranth writes into their top's file as ``<top>.<sub>``.
+#: UNUSEDSIGNAL is also waived for the reset input of lib.cdc synchronisers (modules with ``stage1``):
+#: Amaranth passes the domain's reset to them although their flops are reset-less on purpose.
 #: CASEINCOMPLETE is waived for the case statements of Amaranth FSMs (``casez (fsm_state)``): the state
 #: register only ever holds the encodings of declared states, and the others keep every value.
 
@@ -35,6 +37,7 @@ def _inputs(text):
 def lint(path, binary, env):
     text = path.read_text()
     inputs = _inputs(text)
+    bodies = dict(re.findall(r"^module\s+\\?(\S+)\s*\(.*?\);(.*?)^endmodule", text, re.M | re.S))
     source = text.splitlines()
     cmd = [binary, "--lint-only", "-Wall", str(path)]
     out = subprocess.run(cmd, capture_output=True, text=True, env=env).stderr
@@ -57,6 +60,8 @@ def lint(path, binary, env):
             module = instance.group(1) if instance else path.stem
             if name not in inputs.get(module, ()):
                 continue
+            if re.fullmatch(r"(\w+_)?rst", name) and "stage1" in bodies.get(module, ""):
+                continue                                  # a reset-less lib.cdc synchroniser
         problems.append(f"{where}: {tag}: {msg}")
     fatal = [ln for ln in out.splitlines() if ln.startswith("%Error") and "Exiting due to" not in ln]
     problems += fatal

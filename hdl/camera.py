@@ -1,0 +1,133 @@
+"""Camera ingress: the camera's pixel clock and valid signals into the system's pixel stream.
+
+Spec: ``docs/camera.md``; model: ``hdl/model/camera.py``.
+"""
+
+from amaranth import Module, Signal
+from amaranth.lib import cdc, wiring
+from amaranth.lib.fifo import AsyncFIFO
+from amaranth.lib.wiring import In, Out
+
+from heliovision.hdl.pixel import PixelLayout, RGBLayout, check_geometry, pixel_stream
+
+#: Counters kept in the camera domain and brought to the system domain.
+COUNTERS = ("lost", "frames", "bad_lines", "bad_frames")
+
+
+def gray_decode(m, gray, name):
+    """Binary value of a Gray-coded signal, in log2(width) XOR levels."""
+    value = gray
+    shift = 1
+    while shift < len(gray):
+        step = Signal(len(gray), name=f"{name}_gray{shift}")
+        m.d.comb += step.eq(value ^ (value >> shift))
+        value, shift = step, shift * 2
+    return value
+
+
+class CameraIngress(wiring.Component):
+    """The camera port (``cam`` clock domain) to a pixel stream, never stalling the camera.
+
+    Parameters
+    ----------
+    width, height : int
+        Expected frame geometry: lines and frames of other sizes are counted (and passed on).
+    depth : int
+        AsyncFIFO words between the domains.
+
+    Attributes
+    ----------
+    frame_valid, line_valid : In(1), ``cam`` domain
+    rgb : In(RGBLayout()), ``cam`` domain
+    o : Out(pixel_stream(RGBLayout()))
+    clear : In(1)
+        Restart the counters and lower ``overflow``.
+    lost, frames, bad_lines, bad_frames : Out(32)
+    overflow : Out(1)
+        Sticky since the last ``clear``: a pixel was lost to a full FIFO.
+    """
+
+    def __init__(self, width=640, height=480, depth=64):
+        check_geometry(width, height)
+        self.width, self.height, self.depth = width, height, depth
+        super().__init__({
+            "frame_valid": In(1), "line_valid": In(1), "rgb": In(RGBLayout()),
+            "o": Out(pixel_stream(RGBLayout())), "clear": In(1), "overflow": Out(1),
+            **{name: Out(32) for name in COUNTERS},
+        })
+
+    def elaborate(self, platform):
+        m = Module()
+        m.submodules.fifo = fifo = AsyncFIFO(width=PixelLayout(RGBLayout()).size, depth=self.depth,
+                                             r_domain="sync", w_domain="cam")
+        counts = self._camera_side(m, fifo)
+        m.d.comb += [self.o.valid.eq(fifo.r_rdy), self.o.payload.eq(fifo.r_data), fifo.r_en.eq(self.o.ready)]
+        self._system_side(m, counts)
+        return m
+
+    def _camera_side(self, m, fifo):
+        """Markers, drop rule and counters, all in the ``cam`` domain; returns the counters (binary)."""
+        pixel = self.frame_valid & self.line_valid
+        fv_last = Signal()
+        new_frame = Signal()                  # frame_valid rose; the next pixel is the first
+        held = Signal(PixelLayout(RGBLayout()))
+        held_valid = Signal()
+        dropping = Signal()
+        x = Signal(range(self.width + 1))
+        lines = Signal(range(self.height + 2))
+        started = Signal()                    # the frame had a pixel
+        counts = {name: Signal(32, name=f"cam_{name}") for name in COUNTERS}
+        m.d.cam += fv_last.eq(self.frame_valid)
+        with m.If(self.frame_valid & ~fv_last):
+            m.d.cam += [new_frame.eq(1), lines.eq(0), started.eq(0)]
+
+        # The held pixel leaves now: with eol when this cycle carries no pixel.
+        out = Signal(PixelLayout(RGBLayout()))
+        m.d.comb += [out.eq(held), out.eol.eq(~pixel)]
+        with m.If(held_valid):
+            keep = ~dropping | out.sof
+            with m.If(keep & fifo.w_rdy):
+                m.d.comb += [fifo.w_en.eq(1), fifo.w_data.eq(out)]
+                m.d.cam += dropping.eq(0)
+            with m.Else():
+                m.d.cam += [dropping.eq(1), counts["lost"].eq(counts["lost"] + 1)]
+            with m.If(~pixel):
+                m.d.cam += [x.eq(0), lines.eq(lines + 1)]
+                with m.If(x + 1 != self.width):
+                    m.d.cam += counts["bad_lines"].eq(counts["bad_lines"] + 1)
+            with m.Else():
+                m.d.cam += x.eq(x + 1)
+        m.d.cam += held_valid.eq(pixel)
+        with m.If(pixel):
+            m.d.cam += [held.data.eq(self.rgb), held.sof.eq(new_frame), new_frame.eq(0)]
+            with m.If(new_frame):
+                m.d.cam += [started.eq(1), counts["frames"].eq(counts["frames"] + 1)]
+
+        # A frame ends when frame_valid falls; its last line ended by then (held pixel pushed).
+        with m.If(~self.frame_valid & fv_last & started):
+            m.d.cam += started.eq(0)
+            lines_now = lines + (held_valid & ~pixel)
+            with m.If(lines_now != self.height):
+                m.d.cam += counts["bad_frames"].eq(counts["bad_frames"] + 1)
+        return counts
+
+    def _system_side(self, m, counts):
+        """Gray-coded crossing of the counters, the clear base and the sticky overflow flag."""
+        for name, count in counts.items():
+            gray = Signal(32, name=f"cam_{name}_gray")
+            m.d.cam += gray.eq(count ^ (count >> 1))
+            synced = Signal(32, name=f"{name}_gray_sync")
+            m.submodules[f"sync_{name}"] = cdc.FFSynchronizer(gray, synced)
+            value = Signal(32, name=f"{name}_sync")
+            m.d.sync += value.eq(gray_decode(m, synced, name))
+            base = Signal(32, name=f"{name}_base")
+            with m.If(self.clear):
+                m.d.sync += base.eq(value)
+            m.d.comb += getattr(self, name).eq(value - base)
+            if name == "lost":
+                last = Signal(32)
+                m.d.sync += last.eq(value)
+                with m.If(self.clear):
+                    m.d.sync += self.overflow.eq(0)
+                with m.Elif(value != last):
+                    m.d.sync += self.overflow.eq(1)
