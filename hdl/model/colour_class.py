@@ -1,5 +1,7 @@
 """Golden model of ``heliovision.hdl.colour_class`` (spec: ``docs/colour_class.md``)."""
 
+import reprlib
+
 import numpy as np
 
 MAX_CLASSES = 8
@@ -10,16 +12,42 @@ FIELDS = ("h_lo", "h_hi", "s_lo", "s_hi", "v_lo", "v_hi")
 def threshold_table(classes):
     """``(8, 6)`` int array and the 8-bit enable mask from a list of up to 8 class dicts.
 
-    Each dict has ``"h"``, ``"s"`` and ``"v"``: ``[lo, hi]`` inclusive bounds, 0..255. Unused
-    rows are zero and disabled.
+    Parameters
+    ----------
+    classes : sequence of dict
+        Each dict has ``"h"``, ``"s"`` and ``"v"``, each exactly two integers ``[lo, hi]``
+        (inclusive bounds, 0..255; ``bool`` is not an integer here). Other keys are ignored.
+
+    Returns
+    -------
+    table : numpy.ndarray
+        ``(8, 6)`` int64 rows in :data:`FIELDS` order; unused rows are zero.
+    enable : int
+        Bit k set for each given class k.
+
+    Raises
+    ------
+    ValueError
+        More than :data:`MAX_CLASSES` classes, or a class whose h, s or v is not two integers in
+        0..255; the message names the class and the channel.
     """
     if len(classes) > MAX_CLASSES:
         raise ValueError(f"at most {MAX_CLASSES} classes, got {len(classes)}")
     table = np.zeros((MAX_CLASSES, 6), np.int64)
     for k, c in enumerate(classes):
-        row = [v for ch in "hsv" for v in c[ch]]
-        if len(row) != 6 or any(not isinstance(v, int) or not 0 <= v <= 255 for v in row):
-            raise ValueError(f"class {k}: h, s and v must be [lo, hi] integer pairs in 0..255")
+        if not isinstance(c, dict):
+            raise ValueError(f"class {k}: expected an object with h, s and v, got {type(c).__name__}")
+        row = []
+        for ch in "hsv":
+            bounds = c.get(ch)
+            # Each channel on its own: flattening h+s+v and counting 6 values let [a, b, c], [d, e], [f]
+            # through as h a..b, s c..d, v e..f.
+            if not (isinstance(bounds, (list, tuple)) and len(bounds) == 2
+                    and all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) and 0 <= v <= 255
+                            for v in bounds)):
+                raise ValueError(f"class {k}: {ch} must be [lo, hi], two integers in 0..255, "
+                                 f"got {reprlib.repr(bounds)}")
+            row += [int(v) for v in bounds]
         table[k] = row
     return table, (1 << len(classes)) - 1
 
