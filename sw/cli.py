@@ -2,6 +2,7 @@
 
 Every command prints a human-readable report by default, or exactly one JSON object on stdout with
 ``--json`` (its keys are documented in ``docs/cli.md``). Errors go to stderr with exit status 2.
+Images are read by :mod:`heliovision.sw.imageio`, by the input rules of ``docs/cli.md``.
 """
 
 import argparse
@@ -16,26 +17,19 @@ class CommandError(Exception):
     """Bad input or a failed run, reported as one line on stderr."""
 
 
-def read_image(path, flags):
-    """Decode an image file with ``cv2.imdecode`` flags; :class:`CommandError` if that fails."""
-    import cv2
-    import numpy as np
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose usage errors follow the one-line rule: ``heliovision COMMAND: error: ...``.
 
-    # Decoding from bytes keeps OpenCV from printing its own warning for a missing file.
-    try:
-        with open(path, "rb") as f:
-            data = np.frombuffer(f.read(), np.uint8)
-    except OSError as exc:
-        raise CommandError(f"cannot read image {path}: {exc.strerror}") from None
-    image = cv2.imdecode(data, flags) if data.size else None
-    if image is None:
-        raise CommandError(f"cannot read image {path}: not an image format OpenCV decodes")
-    return image
+    argparse's own ``error`` prints the usage first, a second line on stderr; ``--help`` still shows it.
+    """
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message}\n")
 
 
 def _parser():
-    parser = argparse.ArgumentParser(prog="heliovision", description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    parser = _Parser(prog="heliovision", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
     for name in COMMANDS:
         module = importlib.import_module(f"heliovision.sw.commands.{name}")
         p = sub.add_parser(module.NAME, help=module.HELP, description=module.HELP)
@@ -46,11 +40,20 @@ def _parser():
 
 
 def main(argv=None):
+    """Run one command; returns the exit status (0, or 2 for bad input, one line on stderr).
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Arguments without the program name (default: ``sys.argv[1:]``).
+    """
     args = _parser().parse_args(argv)
     try:
         result = args.module.run(args)
     except CommandError as exc:
-        print(f"heliovision {args.command}: error: {exc}", file=sys.stderr)
+        # One line, whatever the message quotes (a path or a library message may hold a newline).
+        message = " ".join(str(exc).split())
+        print(f"heliovision {args.command}: error: {message}", file=sys.stderr)
         return 2
     try:
         if args.json:

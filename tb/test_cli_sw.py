@@ -162,7 +162,7 @@ def test_calibrate_errors(capfd, tmp_path, board_images):
     assert code == 2 and "cannot read image" in err and "WARN" not in err
     (tmp_path / "text.png").write_text("not an image")
     code, _, err = run(capfd, "calibrate", str(tmp_path / "text.png"), "--board", "9x6")
-    assert code == 2 and "not an image format" in err
+    assert code == 2 and "not an image file of a supported format" in err
     small = str(tmp_path / "small.png")
     cv2.imwrite(small, np.zeros((100, 100), np.uint8))
     out_path = str(tmp_path / "c.json")

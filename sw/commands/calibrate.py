@@ -3,11 +3,13 @@
 import json
 import re
 
-import cv2
-
 from heliovision.sw.calibration import BoardNotFound, calibrate, find_corners
-from heliovision.sw.cli import CommandError, read_image
+from heliovision.sw.cli import CommandError
+from heliovision.sw.imageio import load_gray
 
+#: Smallest image side taken: OpenCV's corner finder derives its threshold block from the image
+#: size and fails an assertion below about 15 pixels; no board fits in so few anyway.
+MIN_SIDE = 32
 NAME = "calibrate"
 HELP = "fit the radial distortion correction (Eq. 7) from checkerboard photos"
 
@@ -27,20 +29,21 @@ def parse_board(text):
     return int(m[1]), int(m[2])
 
 
-def _read_gray(path):
-    return read_image(path, cv2.IMREAD_GRAYSCALE)
-
-
 def run(args):
     board = parse_board(args.board)
     views, used, skipped, size = [], [], [], None
     for path in args.images:
-        image = _read_gray(path)
-        shape = (image.shape[1], image.shape[0])
-        if size is not None and shape != size:
-            raise CommandError(f"{path} is {shape[0]}x{shape[1]}, the others {size[0]}x{size[1]}: "
-                               "calibrate images of one camera mode")
-        size = shape
+
+        def same_size(w, h, path=path, size=size):      # checked on the header, before decoding
+            if min(w, h) < MIN_SIDE:
+                raise CommandError(f"{path} is {w}x{h}; calibrate takes images of at least {MIN_SIDE} x {MIN_SIDE}")
+            if size is not None and (w, h) != size:
+                raise CommandError(f"{path} is {w}x{h}, the others {size[0]}x{size[1]}: "
+                                   "calibrate images of one camera mode")
+
+        # The same loader as features and segment: EXIF orientation applied, 16-bit by the high byte.
+        image = load_gray(path, same_size)
+        size = (image.shape[1], image.shape[0])
         try:
             views.append(find_corners(image, board))
             used.append(path)
@@ -66,7 +69,7 @@ def run(args):
             json.dump(result, f, indent=1)
             f.write("\n")
     except OSError as exc:
-        raise CommandError(f"cannot write {args.out}: {exc.strerror}") from None
+        raise CommandError(f"cannot write {args.out}: {exc.strerror or exc}") from None
     return {**result, "out": args.out}
 
 

@@ -1,8 +1,5 @@
 """``heliovision features IMAGE``: Harris features of any image, from the model or the RTL."""
 
-import cv2
-import numpy as np
-
 from heliovision.sw.backend import BACKENDS
 
 NAME = "features"
@@ -10,38 +7,36 @@ HELP = "detect Harris features (x, y, strength) in an image file"
 
 
 def add_arguments(parser):
-    parser.add_argument("image", help="image file (any format OpenCV reads; colour is converted to gray)")
+    parser.add_argument("image", help="image file (input rules: docs/cli.md; colour is converted to gray)")
     parser.add_argument("--threshold", type=int, default=1, help="minimum strength, 0..8191 (default: 1)")
     parser.add_argument("--no-nms", action="store_true", help="paper mode: no non-maximum suppression")
     parser.add_argument("--backend", choices=BACKENDS, default="model",
                         help="golden model (default) or the RTL under a simulator")
 
 
-def load_gray(path):
-    """An image file as 8-bit gray through the sensor's RGB → gray conversion."""
-    from heliovision.hdl.model.rgb2gray import rgb2gray
-    from heliovision.sw.cli import read_image
+def detector_size(width, height):
+    """Raise :class:`~heliovision.sw.cli.CommandError` unless the detector takes a ``width`` × ``height`` frame.
 
-    img = read_image(path, cv2.IMREAD_UNCHANGED)
-    if img.dtype != np.uint8:
-        img = cv2.convertScaleAbs(img, alpha=255.0 / max(1, int(img.max())))
-    if img.ndim == 3:
-        img = rgb2gray(cv2.cvtColor(img[..., :3], cv2.COLOR_BGR2RGB))
-    return img
+    Called on the image header, before decoding (``heliovision.sw.imageio.load``).
+    """
+    from heliovision.hdl.limits import MAX_HEIGHT, MAX_WIDTH
+    from heliovision.hdl.model.harris import BORDER
+    from heliovision.sw.cli import CommandError
+
+    lo = 2 * BORDER + 1
+    if not (lo <= width <= MAX_WIDTH and lo <= height <= MAX_HEIGHT):
+        raise CommandError(f"image is {width}x{height}; the detector takes {lo}..{MAX_WIDTH} x {lo}..{MAX_HEIGHT}")
 
 
 def run(args):
-    from heliovision.hdl.limits import MAX_HEIGHT, MAX_WIDTH
     from heliovision.hdl.model import harris
     from heliovision.sw.cli import CommandError
+    from heliovision.sw.imageio import load_gray
 
     if not 0 <= args.threshold <= harris.STRENGTH_MAX:
         raise CommandError(f"--threshold must be 0..{harris.STRENGTH_MAX}")
-    img = load_gray(args.image)
+    img = load_gray(args.image, detector_size)
     h, w = img.shape
-    lo = 2 * harris.BORDER + 1
-    if not (lo <= w <= MAX_WIDTH and lo <= h <= MAX_HEIGHT):
-        raise CommandError(f"image is {w}x{h}; the detector takes {lo}..{MAX_WIDTH} x {lo}..{MAX_HEIGHT}")
     nms = not args.no_nms
     simulation = None
     if args.backend == "model":

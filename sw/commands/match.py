@@ -25,21 +25,24 @@ def run(args):
     from heliovision.hdl.limits import MAX_HEIGHT, MAX_WIDTH
     from heliovision.hdl.model import harris, matcher
     from heliovision.sw.cli import CommandError
-    from heliovision.sw.commands.features import load_gray
+    from heliovision.sw.imageio import load_gray
     from heliovision.sw.subpixel import refine
 
     if not 0 <= args.threshold <= harris.STRENGTH_MAX:
         raise CommandError(f"--threshold must be 0..{harris.STRENGTH_MAX}")
     if args.groups < 1:
         raise CommandError("--groups must be at least 1")
-    a, b = load_gray(args.frame_a), load_gray(args.frame_b)
+
+    def correlator_size(w, h):          # checked on each header, before decoding
+        if not (matcher.SW <= w <= MAX_WIDTH and matcher.SH <= h <= MAX_HEIGHT):
+            raise CommandError(f"frames are {w}x{h}; the correlator takes {matcher.SW}..{MAX_WIDTH} x "
+                               f"{matcher.SH}..{MAX_HEIGHT}")
+
+    a, b = load_gray(args.frame_a, correlator_size), load_gray(args.frame_b, correlator_size)
     if a.shape != b.shape:
         raise CommandError(f"the frames differ in size: {a.shape[1]}x{a.shape[0]} and "
                            f"{b.shape[1]}x{b.shape[0]}")
     h, w = a.shape
-    if not (matcher.SW <= w <= MAX_WIDTH and matcher.SH <= h <= MAX_HEIGHT):
-        raise CommandError(f"frames are {w}x{h}; the correlator takes {matcher.SW}..{MAX_WIDTH} x "
-                           f"{matcher.SH}..{MAX_HEIGHT}")
     simulation = None
     if args.backend == "model":
         feats = harris.features(a, args.threshold)

@@ -1,6 +1,7 @@
 """``heliovision similarity PAIRS.csv``: drift similarity from a CSV of correspondences."""
 
 import csv
+import math
 
 import numpy as np
 
@@ -10,6 +11,9 @@ from heliovision.sw.similarity import estimate_similarity
 NAME = "similarity"
 HELP = "estimate the similarity (scale, rotation, translation) from a CSV of point correspondences"
 COLUMNS = ("x", "y", "x2", "y2")
+#: Largest coordinate magnitude and ``--threshold`` accepted, pixels: far beyond any frame, and small
+#: enough that squared distances stay finite (1e300 overflowed the estimator into numpy warnings).
+MAX_COORD = 1e7
 
 
 def add_arguments(parser):
@@ -50,6 +54,10 @@ def read_pairs(path):
         if len(row) != 4 or not _numeric(row):
             raise CommandError(f"{path}:{line}: expected four numbers x,y,x2,y2, got {','.join(row)!r}")
         data[k] = [float(row[i]) for i in order]
+        if not np.isfinite(data[k]).all():
+            raise CommandError(f"{path}:{line}: NaN or infinite number in {','.join(row)!r}")
+        if np.abs(data[k]).max() > MAX_COORD:
+            raise CommandError(f"{path}:{line}: coordinates must be within ±{MAX_COORD:g} px, got {','.join(row)!r}")
     return data[:, :2], data[:, 2:]
 
 
@@ -62,6 +70,10 @@ def _numeric(row):
 
 
 def run(args):
+    # "inf" and "nan" parse as floats: refuse them here, where the flag's name is known, instead of
+    # letting the estimator call them degenerate samples or overflow.
+    if not (math.isfinite(args.threshold) and 0 < args.threshold <= MAX_COORD):
+        raise CommandError(f"--threshold must be a number of pixels in (0, {MAX_COORD:g}], got {args.threshold}")
     src, dst = read_pairs(args.pairs)
     try:
         r = estimate_similarity(src, dst, threshold=args.threshold, iterations=args.iterations,

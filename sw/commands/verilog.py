@@ -21,11 +21,20 @@ def run(args):
     if unknown:
         raise CommandError(f"unknown core(s) {', '.join(unknown)}; known: {', '.join(sorted(CORES))}")
     out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    # Checked before any core is elaborated: a bad --out must not cost a minute of conversion first.
+    if out.exists() and not out.is_dir():
+        raise CommandError(f"--out {out} exists and is not a directory")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:          # under a file (ENOTDIR), no permission, read-only file system
+        raise CommandError(f"cannot create --out {out}: {exc.strerror or exc}") from None
     files = {}
     for name in names:
         path = out / f"{name}.v"
-        path.write_text(to_verilog(CORES[name](), name))
+        try:
+            path.write_text(to_verilog(CORES[name](), name))
+        except OSError as exc:
+            raise CommandError(f"cannot write {path}: {exc.strerror or exc}") from None
         files[name] = str(path)
     return {"files": files}
 
