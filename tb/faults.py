@@ -6,7 +6,7 @@ from heliovision.hdl.model.pixel import frame_to_transfers
 from tb import images
 
 #: Faults :func:`transfers` can inject into a frame.
-FAULTS = ("short", "bad_eol", "junk", "long", "bad_start")
+FAULTS = ("short", "bad_eol", "junk", "long", "bad_start", "long_line")
 
 
 def transfers(cfg, frames=None):
@@ -42,6 +42,10 @@ def transfers(cfg, frames=None):
             s = np.concatenate([np.zeros(junk, bool), s])
             e = np.concatenate([np.zeros(junk, bool), e])
             e[junk] = w > 1
+        elif fault == "long_line":                # eol missing at the last column: the line runs on
+            pos = int(rng.integers(0, h)) * w + w - 1
+            e = e.copy()
+            e[pos] = False
         elif fault == "long":                     # an extra line after the frame
             d = np.concatenate([d, d[:w]])
             s, e = np.concatenate([s, np.zeros(w, bool)]), np.concatenate([e, e[:w]])

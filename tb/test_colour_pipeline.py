@@ -34,20 +34,23 @@ async def _run(dut):
     from heliovision.hdl.model.pixel import split_frames
     from heliovision.hdl.sim.payload import pack_rgb_pixels
     from tb.coretb import config
+    from tb.faults import transfers
     from tb.streak_check import check_records
 
     cfg = config()
     w, h = cfg["size"]
     frames = [images.colour_discs(h, w, cfg["seed"] + j) for j in range(cfg["frames"])]
     table, enable = threshold_table(TEST_CLASSES)
-    data, sof, eol = (np.concatenate(x) for x in zip(*(
-        (f.reshape(-1, 3), np.arange(w * h) == 0, np.arange(w * h) % w == w - 1) for f in frames)))
+    # With cfg["faults"] the transfers carry framing faults (tb/faults.py), junk pixels included.
+    data, sof, eol = transfers(cfg, frames)
+    data = data.reshape(-1, 3).astype(np.uint8)
     words = pack_rgb_pixels(data, sof, eol)
     dut.thresholds.value = threshold_word(table)
     dut.enable.value = int(enable)
-    # The records the RTL must produce: the class masks of the model, framed as the RTL sees them.
-    masks = np.stack([classify(rgb2hsv(f), table, enable) for f in frames])
-    framing = split_frames(masks.reshape(-1), sof, eol, w, h)
+    # The records the RTL must produce: the class mask of every transfer, framed as the RTL sees it
+    # (the pipeline classifies pixel by pixel, so a junk pixel has the class of its colour).
+    masks = classify(rgb2hsv(data), table, enable)
+    framing = split_frames(masks, sof, eol, w, h)
     await check_records(dut, cfg, words, framing)
 
 
@@ -63,6 +66,13 @@ def run_pipeline_rtl(sim, width, height, **cfg):
 
 def test_rtl_matches_model_under_stalls(sim):
     run_pipeline_rtl(sim, 40, 24, frames=4, pattern="random", seed=53)
+
+
+def test_rtl_resynchronises_after_frame_errors(sim):
+    """Every framing fault of tb/faults.py through the integrated pipeline: the HSV and class stages
+    must carry sof/eol so that the streak finder resynchronises exactly as the model says."""
+    faults = [None, "short", "bad_eol", "junk", "long", "bad_start", "long_line", None]
+    run_pipeline_rtl(sim, 40, 24, frames=len(faults), faults=faults, pattern="random", seed=55)
 
 
 def test_freerun_vga_frames(sim):
