@@ -9,10 +9,16 @@ from amaranth.lib import data, stream, wiring
 from amaranth.lib.fifo import SyncFIFOBuffered
 from amaranth.lib.wiring import In, Out, connect
 
+from heliovision.hdl.limits import MAX_HEIGHT, MAX_WIDTH
 from heliovision.hdl.model import harris as spec
 from heliovision.hdl.pipeline import Pipeline
 from heliovision.hdl.pixel import check_geometry, pixel_stream
 from heliovision.hdl.window import WindowGenerator, WindowLayout
+
+#: Width of ``frame_features``: it holds the pixel count of the largest frame (1024 × 512 = 2^19, so
+#: 20 bits), so it cannot wrap even without NMS, where every pixel may be a feature (16 bits wrapped
+#: at 65,536 of the up to 508k features of such a frame).
+FRAME_FEATURES_BITS = (MAX_WIDTH * MAX_HEIGHT).bit_length()
 
 
 class ProductLayout(data.StructLayout):
@@ -111,7 +117,7 @@ class HarrisSuppress(wiring.Component):
             "response": Out(pixel_stream(spec.STRENGTH_BITS)),
             "features": Out(stream.Signature(FeatureRecord())),
             "threshold": In(spec.STRENGTH_BITS),
-            "frame_features": Out(16),
+            "frame_features": Out(FRAME_FEATURES_BITS),
             "overflow": Out(32),
         })
 
@@ -149,7 +155,7 @@ class HarrisSuppress(wiring.Component):
             fifo.w_data.eq(Mux(s1.eof, Cat(Const(0, 32), Const(1, 1)), record.as_value())),
             fifo.w_en.eq(step & ((s1.feature & room) | s1.eof)),
         ]
-        count = Signal(16)
+        count = Signal(FRAME_FEATURES_BITS)
         with m.If(step & s1.feature):
             with m.If(room):
                 m.d.sync += count.eq(count + 1)
@@ -188,8 +194,9 @@ class Harris(wiring.Component):
         Feature words in raster order, then one ``eof`` record per frame.
     threshold : In(13)
         Minimum strength of a feature (0 acts as 1).
-    frame_features : Out(16)
-        Features emitted in the last completed frame.
+    frame_features : Out(FRAME_FEATURES_BITS)
+        Features emitted in the last completed frame; wide enough for every pixel of the largest frame
+        (it never wraps).
     overflow : Out(32)
         Features dropped because the feature FIFO was full.
     frames, frame_errors, dropped, error
@@ -204,7 +211,7 @@ class Harris(wiring.Component):
             "response": Out(pixel_stream(spec.STRENGTH_BITS)),
             "features": Out(stream.Signature(FeatureRecord())),
             "threshold": In(spec.STRENGTH_BITS),
-            "frame_features": Out(16), "overflow": Out(32),
+            "frame_features": Out(FRAME_FEATURES_BITS), "overflow": Out(32),
             "frames": Out(32), "frame_errors": Out(32), "dropped": Out(32), "error": Out(1),
         })
 

@@ -153,8 +153,9 @@ def test_rtl_threshold_and_paper_mode(sim):
 
 
 def test_rtl_resynchronises_after_frame_errors(sim):
-    kinds = ["texture", "noise", "texture", "checkerboard", "noise", "edges", "texture"]
-    _sim(sim, [40, 24], kinds=kinds, faults=[None, "short", "bad_eol", "junk", "long", "bad_start", None],
+    kinds = ["texture", "noise", "texture", "checkerboard", "noise", "edges", "noise", "texture"]
+    _sim(sim, [40, 24], kinds=kinds,
+         faults=[None, "short", "bad_eol", "junk", "long", "bad_start", "long_line", None],
          pattern="random", seed=23)
 
 
@@ -206,8 +207,8 @@ def test_freerun_vga_frames(sim):
 def test_freerun_framing_faults_and_threshold(sim):
     """The free-running source carries faulty framing too; resynchronisation and threshold as in the
     per-cycle bench."""
-    cfg = {"size": [48, 30], "seed": 29, "kinds": ["texture", "noise", "texture", "edges"],
-           "faults": [None, "short", "long", None]}
+    cfg = {"size": [48, 30], "seed": 29, "kinds": ["texture", "noise", "texture", "noise", "edges"],
+           "faults": [None, "short", "long_line", "long", None]}
     stream = transfers(cfg)
     frames = [images.make("texture", 30, 48, 0)]
     cap = capture.harris(sim, stream=stream, width=48, height=30, threshold=30, nms=False, response=True,
@@ -295,3 +296,19 @@ def test_cli_features_errors(tmp_path, capsys, args, message):
     cv2.imwrite(str(tmp_path / "scene.png"), images.make("texture", 24, 40, 1))
     code, _, err = _features_cli(tmp_path, capsys, *[tmp_path / a if a.endswith(".png") else a for a in args])
     assert code == 2 and message in err and "Traceback" not in err
+
+
+def test_freerun_vga_paper_mode_frame_features_does_not_wrap(sim):
+    """Paper mode (no NMS) on a 640 × 480 noise frame: about 300k features, more than 16 bits (and
+    18 bits) count; a 16-bit ``frame_features`` reported the count modulo 65,536. The counter is 20
+    bits, enough for every pixel of a 1024 × 512 frame. (A VGA frame: Icarus runs it in ``make sim``.)"""
+    from heliovision.hdl.harris import FRAME_FEATURES_BITS
+
+    frame = images.make("noise", 480, 640, 1)
+    exp = model.features(frame, 1, nms=False)
+    assert len(exp) > 1 << 18, "the frame must hold more features than 18 bits count"
+    assert 1 << FRAME_FEATURES_BITS > 1024 * 512
+    cap = capture.harris(sim, [frame], nms=False, seed=30)
+    compare_records("harris features", exp, capture.harris_features(cap)[0], ["x", "y", "strength"])
+    compare_values("frame_features", len(exp), cap.counters["frame_features"])
+    compare_values("overflow", 0, cap.counters["overflow"])
