@@ -113,3 +113,38 @@ class MatcherSystem(wiring.Component):
         for name in ("done", "template_frame", "frame_matches", "matched", "skipped", "stale", "overflow"):
             m.d.comb += getattr(self, name).eq(getattr(matcher, name))
         return m
+
+
+class SensorSystem(wiring.Component):
+    """:class:`heliovision.hdl.sensor.VisionSensor` with ``zbt_sram`` on its SRAM pins.
+
+    The SRAM model's latency is the constant ``sram_latency``: the processor must leave
+    ``CONTROL.SRAM_LATENCY`` at that value (its reset value is 3). Ports are the sensor's but ``sram``.
+    """
+
+    def __init__(self, width, height, groups=1, lanes=4, camera=True, sram_latency=3, addr_bits=None):
+        from heliovision.hdl.model.frame_store import slot_geometry
+        from heliovision.hdl.sensor import VisionSensor
+
+        if addr_bits is None:        # just big enough for the 8 slots: a smaller model simulates faster
+            addr_bits = slot_geometry(width, height, 8, ADDR_BITS)[1] + 3
+        self.sensor = VisionSensor(width, height, groups, lanes, camera, addr_bits)
+        self.addr_bits, self.sram_latency = addr_bits, sram_latency
+        super().__init__({name: port for name, port in self.sensor.signature.members.items() if name != "sram"})
+
+    def elaborate(self, platform):
+        m = Module()
+        m.submodules.sensor = sensor = self.sensor
+        for name, member in self.signature.members.items():
+            if member.is_port:
+                ours, theirs = getattr(self, name), getattr(sensor, name)
+                m.d.comb += (theirs.eq(ours) if member.flow == wiring.In else ours.eq(theirs))
+            else:
+                connect(m, wiring.flipped(getattr(self, name)), getattr(sensor, name))
+        bus = sensor.sram
+        m.submodules.sram = Instance(
+            "zbt_sram", p_ADDR_BITS=self.addr_bits, p_MAX_LATENCY=MAX_LATENCY,
+            i_clk=ClockSignal(), i_latency=self.sram_latency, i_req=bus.req, i_we=bus.we, i_addr=bus.addr,
+            i_be=bus.be, i_wdata=bus.wdata, o_rdata=bus.rdata,
+        )
+        return m

@@ -1,0 +1,55 @@
+"""Golden model of ``heliovision.hdl.sensor`` (spec: ``docs/sensor.md``): what the processor reads.
+
+The cores' models composed as the sensor joins them: RGB → gray → Harris and the frame store, the
+correlator on each pair, RGB → HSV → classes → streaks. It holds while the sensor loses nothing:
+the correlator finishes each pair before the next frame is stored (no pair skipped, no stale
+features), and no FIFO overflows; the counters say when that was not so.
+"""
+
+import dataclasses
+
+import numpy as np
+
+from heliovision.hdl.model import harris, matcher
+from heliovision.hdl.model.colour_class import classify
+from heliovision.hdl.model.hsv import rgb2hsv
+from heliovision.hdl.model.rgb2gray import rgb2gray
+from heliovision.hdl.model.streak import streaks
+
+
+@dataclasses.dataclass
+class Config:
+    """The sensor's configuration registers: Harris threshold, ``(8, 6)`` colour table and enables."""
+
+    threshold: int
+    table: np.ndarray
+    enable: int
+
+
+@dataclasses.dataclass
+class Frame:
+    """What the processor reads about frame ``k``: the matches of pair (k−1, k) (none for the first
+    frame), the streak records of frame k, and the features detected in it."""
+
+    k: int
+    matches: np.ndarray
+    skipped: int
+    streaks: np.ndarray
+    features: np.ndarray
+
+
+def run(frames, config):
+    """Per RGB frame, the :class:`Frame` the sensor reports."""
+    out, previous = [], None
+    for k, rgb in enumerate(frames):
+        rgb = np.asarray(rgb, np.uint8)
+        gray = rgb2gray(rgb)
+        feats = harris.features(gray, config.threshold)
+        if previous is None:
+            pairs, skipped = np.zeros(0, matcher.PAIR_DTYPE), 0
+        else:
+            pairs, skipped = matcher.match(previous[0], gray, previous[1])
+        recs = streaks(classify(rgb2hsv(rgb), config.table, config.enable))
+        out.append(Frame(k, pairs, skipped, recs, feats))
+        previous = (gray, feats)
+    return out

@@ -1,0 +1,270 @@
+"""The integrated vision sensor: camera port → cores → SRAM pins and a Wishbone register bank.
+
+Spec: ``docs/sensor.md``; model: ``hdl/model/sensor.py``; tests: ``tb/test_sensor.py``.
+"""
+
+from amaranth import Cat, Module, Mux, Signal
+from amaranth.lib import wiring
+from amaranth.lib.fifo import SyncFIFOBuffered
+from amaranth.lib.wiring import In, Out, connect
+
+from heliovision.hdl import regs
+from heliovision.hdl.broadcast import Broadcast
+from heliovision.hdl.camera import CameraIngress
+from heliovision.hdl.colour_pipeline import ColourPipeline
+from heliovision.hdl.frame_store import FrameStore
+from heliovision.hdl.harris import Harris
+from heliovision.hdl.matcher import Matcher
+from heliovision.hdl.model.colour_class import MAX_CLASSES
+from heliovision.hdl.model.frame_store import slot_geometry
+from heliovision.hdl.pixel import PixelLayout, RGBLayout, pixel_stream
+from heliovision.hdl.rgb2gray import RGBToGray
+from heliovision.hdl.sram import ADDR_BITS, SRAMController, sram_bus
+from heliovision.hdl.ssd_group import MatchLayout
+from heliovision.hdl.wishbone import RegisterBank, wishbone_bus
+
+#: 32-bit words per match record in the match FIFO (``MatchLayout``, least significant word first).
+MATCH_WORDS = -(-MatchLayout().size // 32)
+BUS_ADDR_BITS = 8
+#: Cycles the frame gate waits for the cores to finish a frame before it admits the next anyway.
+GATE_TIMEOUT = 1 << 22
+
+
+class VisionSensor(wiring.Component):
+    """The sensor of the paper as one design (§III, Figs. 2–4).
+
+    Pixels enter once, through the camera ingress; a frame gate admits whole frames (and applies the
+    configuration written since the last one); gray pixels feed the Harris detector and the frame
+    store, RGB pixels the colour pipeline; Harris features and frame-store pairs feed the correlator,
+    which reads the stored frames back; frame store and correlator share the SRAM controller, whose
+    pins are ports. Match records and streak records wait in FIFOs for the processor, which reads
+    them and every status counter through the Wishbone register bank (``hdl/regs.py``).
+
+    Parameters
+    ----------
+    width, height : int
+        Frame geometry.
+    groups, lanes : int
+        Correlator organisation (``docs/matcher.md``); the default sustains the paper's 2,636
+        features per frame at 30 fps and 100 MHz.
+    camera : bool
+        True: the camera port (``frame_valid``, ``line_valid``, ``rgb`` in the ``cam`` domain).
+        False: a pixel stream ``i`` in the system domain instead (for simulating the system alone).
+    addr_bits : int
+        SRAM word-address bits.
+    match_fifo, streak_fifo : int
+        Words of the result FIFOs.
+
+    Attributes
+    ----------
+    frame_valid, line_valid, rgb : In, ``cam`` domain (with ``camera``)
+    i : In(pixel_stream(RGBLayout())) (without ``camera``)
+    sram : Out(sram_bus(addr_bits))
+    wb : In(wishbone_bus(8))
+    irq : Out(1)
+    """
+
+    def __init__(self, width=640, height=480, groups=4, lanes=4, camera=True, addr_bits=ADDR_BITS,
+                 match_fifo=4096, streak_fifo=2048):
+        self.width, self.height, self.groups, self.lanes = width, height, groups, lanes
+        self.camera, self.addr_bits = camera, addr_bits
+        self.match_fifo, self.streak_fifo = match_fifo, streak_fifo
+        slot_geometry(width, height, 8, addr_bits)              # raises when the SRAM is too small
+        members = {"sram": Out(sram_bus(addr_bits)), "wb": In(wishbone_bus(BUS_ADDR_BITS)), "irq": Out(1)}
+        if camera:
+            members.update({"frame_valid": In(1), "line_valid": In(1), "rgb": In(RGBLayout())})
+        else:
+            members["i"] = In(pixel_stream(RGBLayout()))
+        super().__init__(members)
+
+    def elaborate(self, platform):
+        m = Module()
+        m.submodules.bank = bank = RegisterBank(regs.REGISTERS, BUS_ADDR_BITS)
+        connect(m, wiring.flipped(self.wb), bank.bus)
+        m.d.comb += [bank.id.eq(regs.SENSOR_ID), bank.version.eq(regs.VERSION)]
+        clear = bank.command[0]
+        source, status = self._ingress(m, clear)
+        admitted = self._gate(m, source, bank, status)
+        cores = self._cores(m, admitted, bank)
+        status.update(cores)
+        self._results(m, bank, status)
+        self._status(m, bank, status, clear)
+        return m
+
+    def _ingress(self, m, clear):
+        """The camera ingress (or the stream port); returns its pixel stream and its counters."""
+        if not self.camera:
+            return self.i, {}
+        m.submodules.camera = cam = CameraIngress(self.width, self.height)
+        m.d.comb += [cam.frame_valid.eq(self.frame_valid), cam.line_valid.eq(self.line_valid),
+                     cam.rgb.eq(self.rgb), cam.clear.eq(clear)]
+        return cam.o, {f"camera.{n}": getattr(cam, n) for n in ("frames", "lost", "bad_lines", "bad_frames")}
+
+    def _gate(self, m, source, bank, status):
+        """Admit whole frames: a ``sof`` waits until the cores have finished every earlier frame, then
+        the configuration is latched and the frame is admitted (ENABLE set) or discarded."""
+        out = pixel_stream(RGBLayout()).create()
+        self._active = {"threshold": Signal(13, init=1), "classes": Signal(MAX_CLASSES * 48),
+                        "enable": Signal(MAX_CLASSES)}
+        admit = Signal()
+        entered, discarded = Signal(32), Signal(32)
+        self._done_frames = {"harris": Signal(32), "colour": Signal(32)}
+        idle = Signal()
+        waited = Signal(range(GATE_TIMEOUT + 1))
+        self._gate_timeouts = Signal(32)
+        m.d.comb += idle.eq((self._done_frames["harris"] == entered) & (self._done_frames["colour"] == entered))
+        sof = source.valid & source.payload.sof
+        opened = Signal()                    # the sof on offer was released and waits to transfer
+        release = Signal()
+        m.d.comb += release.eq(sof & ~opened & (idle | (waited == GATE_TIMEOUT)))
+        with m.If(sof & ~opened & ~release):
+            m.d.sync += waited.eq(waited + 1)
+        with m.If(release):
+            m.d.sync += [opened.eq(1), waited.eq(0), admit.eq(bank.control[0])]
+            m.d.sync += [self._active["threshold"].eq(bank.threshold[:13]),
+                         self._active["enable"].eq(bank.class_enable[:MAX_CLASSES]),
+                         self._active["classes"].eq(Cat(*(Cat(getattr(bank, f"class{k}_hs"),
+                                                              getattr(bank, f"class{k}_v")[:16])
+                                                          for k in range(MAX_CLASSES))))]
+            with m.If(~idle):
+                m.d.sync += self._gate_timeouts.eq(self._gate_timeouts + 1)
+            with m.If(bank.control[0]):
+                m.d.sync += entered.eq(entered + 1)
+            with m.Else():
+                m.d.sync += discarded.eq(discarded + 1)
+        # Pixels of an admitted frame pass, those of a discarded one are taken and dropped; the
+        # configuration latched at the release applies to the whole frame (its sof included).
+        hold = sof & ~opened & ~release
+        passing = Signal()
+        m.d.comb += passing.eq(Mux(release, bank.control[0], admit))
+        m.d.comb += [out.payload.eq(source.payload), out.valid.eq(source.valid & passing & ~hold),
+                     source.ready.eq(~hold & (~passing | out.ready))]
+        with m.If(source.valid & source.ready & source.payload.sof):
+            m.d.sync += opened.eq(0)
+        m.d.comb += [bank.frames_in.eq(entered), bank.frames_discarded.eq(discarded)]
+        status["gate.timeouts"] = self._gate_timeouts
+        return out
+
+    def _cores(self, m, admitted, bank):
+        """Gray and colour paths, Harris, frame store, correlator and SRAM; returns their counters."""
+        m.submodules.rgb_fork = rgb_fork = Broadcast(PixelLayout(RGBLayout()), 2)
+        connect(m, admitted, rgb_fork.i)
+        m.submodules.gray = gray = RGBToGray()
+        connect(m, rgb_fork.o0, gray.i)
+        m.submodules.gray_fork = gray_fork = Broadcast(PixelLayout(8), 2)
+        connect(m, gray.o, gray_fork.i)
+        m.submodules.harris = harris = Harris(self.width, self.height)
+        connect(m, gray_fork.o0, harris.i)
+        m.d.comb += [harris.response.ready.eq(1), harris.threshold.eq(self._active["threshold"])]
+        m.submodules.store = store = FrameStore(self.width, self.height, 8, self.addr_bits)
+        connect(m, gray_fork.o1, store.i)
+        m.submodules.matcher = matcher = Matcher(self.width, self.height, self.groups, self.lanes,
+                                                 addr_bits=self.addr_bits)
+        connect(m, harris.features, matcher.features)
+        connect(m, store.pair, matcher.pair)
+        m.d.comb += store.pair_done.eq(matcher.pair_done)
+        m.submodules.sram = sram = SRAMController(self.addr_bits)
+        connect(m, store.mem, sram.a.req)
+        m.d.comb += [sram.a.resp.ready.eq(1), sram.latency.eq(bank.control[4:7])]
+        connect(m, matcher.mem, sram.b)
+        connect(m, sram.bus, wiring.flipped(self.sram))
+        m.submodules.colour = colour = ColourPipeline(self.width, self.height)
+        connect(m, rgb_fork.o1, colour.i)
+        m.d.comb += [colour.thresholds.eq(self._active["classes"]), colour.enable.eq(self._active["enable"])]
+        # Frames the cores have finished, for the frame gate.
+        with m.If(harris.features.valid & harris.features.ready & harris.features.payload.eof):
+            m.d.sync += self._done_frames["harris"].eq(self._done_frames["harris"] + 1)
+        m.d.comb += self._done_frames["colour"].eq(colour.frames)
+        self._matcher, self._colour, self._sram = matcher, colour, sram
+        units = {"harris": harris, "store": store, "matcher": matcher, "colour": colour, "sram": sram}
+        return {path: getattr(units[path.split(".")[0]], path.split(".")[1])
+                for _, path, _ in regs.STATUS if path.split(".")[0] in units}
+
+    def _results(self, m, bank, status):
+        """Match records (serialised into words) and streak records into the processor's FIFOs; a
+        full FIFO drops whole records and counts them."""
+        m.submodules.match_fifo = mf = SyncFIFOBuffered(width=32, depth=self.match_fifo)
+        matches = self._matcher.matches
+        word = Signal(range(MATCH_WORDS))
+        record = Signal(MATCH_WORDS * 32)
+        busy = Signal()
+        lost = Signal(32)
+        m.d.comb += matches.ready.eq(~busy)
+        with m.If(matches.valid & ~busy):
+            with m.If(mf.level <= self.match_fifo - MATCH_WORDS):
+                m.d.sync += [busy.eq(1), record.eq(matches.payload.as_value()), word.eq(0)]
+            with m.Else():
+                m.d.sync += lost.eq(lost + 1)
+        with m.If(busy):
+            m.d.comb += [mf.w_en.eq(1), mf.w_data.eq(record.word_select(word, 32))]
+            m.d.sync += word.eq(word + 1)
+            with m.If(word == MATCH_WORDS - 1):
+                m.d.sync += busy.eq(0)
+        m.d.comb += [bank.match_data.eq(mf.r_data), bank.match_data_valid.eq(mf.r_rdy),
+                     mf.r_en.eq(bank.match_data_pop), bank.match_level.eq(mf.level)]
+        status["match.lost"] = lost
+        # The matches of a pair are complete once `done` was seen and the serialiser is idle.
+        done_seen = Signal()
+        self._irq_matches = Signal()
+        with m.If(self._matcher.done):
+            m.d.sync += done_seen.eq(1)
+        with m.Elif(done_seen & ~busy & ~matches.valid):
+            m.d.sync += done_seen.eq(0)
+            m.d.comb += self._irq_matches.eq(1)
+
+        m.submodules.streak_fifo = sf = SyncFIFOBuffered(width=32, depth=self.streak_fifo)
+        streaks = self._colour.o
+        slost = Signal(32)
+        m.d.comb += [streaks.ready.eq(1), sf.w_en.eq(streaks.valid), sf.w_data.eq(streaks.payload.as_value())]
+        with m.If(streaks.valid & ~sf.w_rdy):
+            m.d.sync += slost.eq(slost + 1)
+        m.d.comb += [bank.streak_data.eq(sf.r_data), bank.streak_data_valid.eq(sf.r_rdy),
+                     sf.r_en.eq(bank.streak_data_pop), bank.streak_level.eq(sf.level)]
+        status["streak.lost"] = slost
+        # A frame's records are complete when the pipeline finished it and then stayed quiet.
+        frames_seen, quiet = Signal(32), Signal(6)
+        self._irq_streaks = Signal()
+        with m.If(streaks.valid):
+            m.d.sync += quiet.eq(0)
+        with m.Elif(quiet != 63):
+            m.d.sync += quiet.eq(quiet + 1)
+        with m.If((frames_seen != self._colour.frames) & (quiet == 63)):
+            m.d.sync += frames_seen.eq(self._colour.frames)
+            m.d.comb += self._irq_streaks.eq(1)
+
+    def _status(self, m, bank, status, clear):
+        """Status registers (counters restart at CLEAR by keeping a base) and the interrupt."""
+        error_sources = []
+        for name, path, _ in regs.STATUS:
+            if path not in status:                      # no camera: its counters read 0
+                continue
+            raw = status[path]
+            base = Signal(len(raw), name=f"{name.lower()}_base")
+            value = raw if path.startswith("camera.") or name in ("MATCH_FRAME", "MATCH_FRAME_MATCHES",
+                                                                   "HARRIS_FRAME_FEATURES",
+                                                                   "COLOUR_COUNT") else raw - base
+            if value is not raw:
+                with m.If(clear):
+                    m.d.sync += base.eq(raw)
+            m.d.comb += getattr(bank, name.lower()).eq(value)
+            if name in ("CAM_LOST", "CAM_BAD_LINES", "CAM_BAD_FRAMES", "HARRIS_FRAME_ERRORS",
+                        "HARRIS_OVERFLOW", "STORE_FRAME_ERRORS", "MATCH_OVERFLOW", "COLOUR_FRAME_ERRORS",
+                        "COLOUR_OVERFLOW"):
+                error_sources.append(raw)
+        for path in ("match.lost", "streak.lost"):
+            raw, base = status[path], Signal(32, name=f"{path.replace('.', '_')}_base")
+            with m.If(clear):
+                m.d.sync += base.eq(raw)
+            m.d.comb += getattr(bank, path.replace(".", "_")).eq(raw - base)
+            error_sources.append(raw)
+        m.d.comb += [bank.clear.eq(clear), bank.bus_unmapped.eq(bank.unmapped),
+                     bank.bus_ro_writes.eq(bank.ro_writes), bank.bus_empty_reads.eq(bank.empty_reads)]
+        error = Signal()
+        for k, raw in enumerate(error_sources):
+            last = Signal(len(raw), name=f"error_last{k}")
+            m.d.sync += last.eq(raw)
+            with m.If(last != raw):
+                m.d.comb += error.eq(1)
+        m.d.comb += bank.irq_pending_set.eq(Cat(self._irq_matches, self._irq_streaks, error))
+        m.d.comb += self.irq.eq((bank.irq_pending & bank.irq_enable)[:3].any())
+
