@@ -49,6 +49,8 @@ def test_rtl_backend_output_identical_to_model(capsys, scene, tmp_path, sim):
     code, out, _ = run(capsys, "segment", path, "--json", "--backend", sim, "--mask", tmp_path / "b.png")
     rtl = json.loads(out)
     assert code == 0 and rtl["backend"] == sim
+    # Only the RTL reports its simulation (docs/cli.md); everything else must be identical.
+    assert "simulation" not in model and rtl.pop("simulation")["protocol_violations"] == 0
     for r in (model, rtl):
         del r["backend"], r["mask"]
     assert rtl == model
