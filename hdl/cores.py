@@ -9,6 +9,7 @@ from heliovision.hdl.hsv import RGBToHSV
 from heliovision.hdl.matcher import Matcher
 from heliovision.hdl.rank import RankTransform
 from heliovision.hdl.rgb2gray import RGBToGray
+from heliovision.hdl.sensor import VisionSensor
 from heliovision.hdl.sram import SRAMController
 from heliovision.hdl.ssd_group import SSDGroup
 from heliovision.hdl.streak import StreakFinder
@@ -30,4 +31,5 @@ CORES = {
     "frame_store": lambda: FrameStore(width=640, height=480),
     "ssd_group": SSDGroup,
     "matcher": lambda: Matcher(width=640, height=480),
+    "sensor": lambda: VisionSensor(width=640, height=480),
 }

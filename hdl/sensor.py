@@ -23,8 +23,8 @@ from heliovision.hdl.sram import ADDR_BITS, SRAMController, sram_bus
 from heliovision.hdl.ssd_group import MatchLayout
 from heliovision.hdl.wishbone import RegisterBank, wishbone_bus
 
-#: 32-bit words per match record in the match FIFO (``MatchLayout``, least significant word first).
-MATCH_WORDS = -(-MatchLayout().size // 32)
+MATCH_WORDS = regs.MATCH_WORDS
+assert MATCH_WORDS == -(-MatchLayout().size // 32), "hdl/regs.py disagrees with MatchLayout"
 BUS_ADDR_BITS = 8
 #: Cycles the frame gate waits for the cores to finish a frame before it admits the next anyway.
 GATE_TIMEOUT = 1 << 22

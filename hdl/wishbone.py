@@ -85,11 +85,14 @@ class RegisterBank(wiring.Component):
         read_data = Signal(32)
         counters = {"unmapped": self.unmapped, "ro_writes": self.ro_writes, "empty_reads": self.empty_reads}
         bump = {name: Signal(name=f"bump_{name}") for name in counters}
-        with m.Switch(bus.adr):
-            for r in self.registers:
-                with m.Case(r.offset >> 2):
-                    m.d.comb += hit.eq(1)
-                    self._register(m, r, access, write, wmask, read_data, bump)
+        # One-hot decode and an OR of the selected values: no priority chain or case statement.
+        terms, hits = [], []
+        for r in self.registers:
+            sel = Signal(name=f"sel_{r.name.lower()}")
+            m.d.comb += sel.eq(bus.adr == r.offset >> 2)
+            hits.append(sel)
+            terms.append(sel.replicate(32) & self._register(m, r, sel, access, write, wmask, bump))
+        m.d.comb += [hit.eq(_tree(hits)), read_data.eq(_tree(terms))]
         with m.If(access):
             m.d.sync += bus.dat_r.eq(read_data)
             with m.If(~hit):
@@ -106,28 +109,37 @@ class RegisterBank(wiring.Component):
                 m.d.sync += count.eq(count + 1)
         return m
 
-    def _register(self, m, r, access, write, wmask, read_data, bump):
+    def _register(self, m, r, sel, access, write, wmask, bump):
+        """The logic of one register; returns the value it reads as."""
         port = getattr(self, r.name.lower())
+        write, access = write & sel, access & sel
         if r.kind == "rw":
-            m.d.comb += read_data.eq(port)
             with m.If(write):
                 m.d.sync += port.eq(((port & ~wmask) | (self.bus.dat_w & wmask)) & r.mask)
-        elif r.kind == "ro":
-            m.d.comb += read_data.eq(port)
-            with m.If(write):
-                m.d.comb += bump["ro_writes"].eq(1)
-        elif r.kind == "w1c":
-            m.d.comb += read_data.eq(port)
-        elif r.kind == "pop":
+            return port
+        if r.kind in ("ro", "w1c"):
+            if r.kind == "ro":
+                with m.If(write):
+                    m.d.comb += bump["ro_writes"].eq(1)
+            return port
+        if r.kind == "pop":
             valid = getattr(self, f"{r.name.lower()}_valid")
-            m.d.comb += read_data.eq(valid.replicate(32) & port)
             with m.If(write):
                 m.d.comb += bump["ro_writes"].eq(1)
             with m.Elif(access & valid):
                 m.d.comb += getattr(self, f"{r.name.lower()}_pop").eq(1)
             with m.Elif(access):
                 m.d.comb += bump["empty_reads"].eq(1)
-        elif r.kind == "w1p":
-            m.d.sync += port.eq(0)
-            with m.If(write):
-                m.d.sync += port.eq(self.bus.dat_w & wmask & r.mask)
+            return valid.replicate(32) & port
+        m.d.sync += port.eq(0)                          # w1p: a pulse of the written bits
+        with m.If(write):
+            m.d.sync += port.eq(self.bus.dat_w & wmask & r.mask)
+        return 0
+
+
+def _tree(values):
+    """OR of ``values`` as a balanced tree."""
+    values = list(values)
+    while len(values) > 1:
+        values = [values[k] | values[k + 1] if k + 1 < len(values) else values[k] for k in range(0, len(values), 2)]
+    return values[0]

@@ -49,7 +49,7 @@ async def _run(dut):
 run_monitor = cocotb.test()(_run)
 
 
-@pytest.mark.parametrize("withdraw", [True, False])
+@pytest.mark.parametrize("withdraw", [True, pytest.param(False, marks=pytest.mark.long)])
 def test_cocotb_sink_catches_a_broken_stream(sim, withdraw):
     runner.run(sim, f"broken{int(withdraw)}", SPEC, {"withdraw": withdraw}, "tb.test_protocol",
                env={"expect": WHAT[withdraw]})

@@ -14,6 +14,7 @@ from heliovision.hdl.model import sensor as model
 from heliovision.hdl.model.colour_class import threshold_table
 from heliovision.hdl.sim import ZBT_SRAM
 from tb import images, runner
+from tb.wishbone_master import Processor
 
 SIZE = [70, 40]
 CLASSES = [{"name": "red", "h": [235, 15], "s": [110, 255], "v": [60, 255]},
@@ -47,36 +48,6 @@ def class_words(classes):
         out[f"CLASS{k}_HS"] = hl | hh << 8 | sl << 16 | sh << 24
         out[f"CLASS{k}_V"] = vl | vh << 8
     return out, table, enable
-
-
-class Processor:
-    """The firmware's side, driven through a Wishbone master with random idle cycles."""
-
-    def __init__(self, dut, seed):
-        from cocotbext.wishbone.driver import WishboneMaster
-
-        self.dut = dut
-        self.rng = np.random.default_rng(seed)
-        signals = {"cyc": "cyc", "stb": "stb", "we": "we", "adr": "adr", "datwr": "dat_w", "datrd": "dat_r",
-                   "ack": "ack", "sel": "sel"}
-        self.bus = WishboneMaster(dut, "wb", dut.clk, width=32, timeout=100, signals_dict=signals,
-                                  bus_separator="__")
-
-    async def _ops(self, ops):
-        from cocotbext.wishbone.driver import WBOp
-
-        res = await self.bus.send_cycle([WBOp(adr=a, dat=d, idle=int(self.rng.integers(0, 4)))
-                                         for a, d in ops])
-        return [int(r.datrd) for r in res]
-
-    async def write(self, name, value):
-        await self._ops([(regs.BY_NAME[name].offset >> 2, value)])
-
-    async def read(self, name, count=1):
-        return await self._ops([(regs.BY_NAME[name].offset >> 2, None)] * count)
-
-    async def read1(self, name):
-        return (await self.read(name))[0]
 
 
 async def _run(dut):

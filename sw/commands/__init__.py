@@ -12,4 +12,5 @@ COMMANDS = [
     "features",
     "segment",
     "match",
+    "regs",
 ]
