@@ -27,7 +27,7 @@ MATCH_WORDS = regs.MATCH_WORDS
 assert MATCH_WORDS == -(-MatchLayout().size // 32), "hdl/regs.py disagrees with MatchLayout"
 BUS_ADDR_BITS = 8
 #: Cycles the frame gate waits for the cores to finish a frame before it admits the next anyway.
-GATE_TIMEOUT = 1 << 22
+GATE_TIMEOUT = 1 << 20
 
 
 class VisionSensor(wiring.Component):
@@ -113,20 +113,29 @@ class VisionSensor(wiring.Component):
         waited = Signal(range(GATE_TIMEOUT + 1))
         self._gate_timeouts = Signal(32)
         m.d.comb += idle.eq((self._done_frames["harris"] == entered) & (self._done_frames["colour"] == entered))
+        # A camera fault (a wrong-size line or frame, lost pixels) ends the frame early in the cores,
+        # and Harris completes such a frame only as the next one pushes it through: do not wait.
+        faulted = Signal()
+        fault_counts = [status[f"camera.{n}"] for n in ("lost", "bad_lines", "bad_frames")] if status else []
+        for k, count in enumerate(fault_counts):
+            last = Signal(32, name=f"gate_fault_last{k}")
+            m.d.sync += last.eq(count)
+            with m.If(last != count):
+                m.d.sync += faulted.eq(1)
         sof = source.valid & source.payload.sof
         opened = Signal()                    # the sof on offer was released and waits to transfer
         release = Signal()
-        m.d.comb += release.eq(sof & ~opened & (idle | (waited == GATE_TIMEOUT)))
+        m.d.comb += release.eq(sof & ~opened & (idle | faulted | (waited == GATE_TIMEOUT)))
         with m.If(sof & ~opened & ~release):
             m.d.sync += waited.eq(waited + 1)
         with m.If(release):
-            m.d.sync += [opened.eq(1), waited.eq(0), admit.eq(bank.control[0])]
+            m.d.sync += [opened.eq(1), waited.eq(0), admit.eq(bank.control[0]), faulted.eq(0)]
             m.d.sync += [self._active["threshold"].eq(bank.threshold[:13]),
                          self._active["enable"].eq(bank.class_enable[:MAX_CLASSES]),
                          self._active["classes"].eq(Cat(*(Cat(getattr(bank, f"class{k}_hs"),
                                                               getattr(bank, f"class{k}_v")[:16])
                                                           for k in range(MAX_CLASSES))))]
-            with m.If(~idle):
+            with m.If(~idle & ~faulted):
                 m.d.sync += self._gate_timeouts.eq(self._gate_timeouts + 1)
             with m.If(bank.control[0]):
                 m.d.sync += entered.eq(entered + 1)

@@ -52,13 +52,11 @@ def class_words(classes):
 
 async def _run(dut):
     from cocotb.clock import Clock
-    from cocotb.triggers import ClockCycles, FallingEdge, RisingEdge, with_timeout
+    from cocotb.triggers import ClockCycles, RisingEdge, with_timeout
 
     from heliovision.hdl.model.camera import camera_signals
-    from heliovision.hdl.sensor import MATCH_WORDS
     from heliovision.hdl.sim.payload import unpack
     from heliovision.hdl.ssd_group import MatchLayout
-    from heliovision.hdl.streak import StreakLayout
     from tb.coretb import config
     from tb.scoreboard import compare_records, compare_values
 
@@ -90,16 +88,11 @@ async def _run(dut):
     compare_values("THRESHOLD read back", cfg["threshold"], await cpu.read1("THRESHOLD"))
 
     w, h = SIZE
-    fv, lv, rgb = zip(*(camera_signals([f], h_blank=4, v_blank=1) for f in frames))
+    # Eight lines of vertical blanking: the frame gate waits there for Harris to finish a frame.
+    fv, lv, rgb = zip(*(camera_signals([f], h_blank=4, v_blank=8) for f in frames))
     got_matches, got_streaks = [], []
     for k in range(len(frames)):
-        async def camera(k=k):
-            words = (rgb[k][:, 0].astype(int) | rgb[k][:, 1].astype(int) << 8 | rgb[k][:, 2].astype(int) << 16)
-            for f, v, p in zip(fv[k].tolist(), lv[k].tolist(), words.tolist()):
-                await FallingEdge(dut.cam_clk)
-                dut.frame_valid.value, dut.line_valid.value, dut.rgb.value = int(f), int(v), p
-
-        await camera()
+        await camera_frame(dut, fv[k], lv[k], rgb[k])
         want = {"STREAKS"} | ({"MATCHES"} if k else set())
         seen, matches, streaks = set(), [], []
         while not want <= seen:
@@ -107,7 +100,9 @@ async def _run(dut):
                 await with_timeout(RisingEdge(dut.irq), 400 * w * h * (1 + cfg["frames"]), "ns")
             pending = await cpu.read1("IRQ_PENDING")
             await cpu.write("IRQ_PENDING", pending)
-            assert not pending & 0b100, f"frame {k}: error interrupt"
+            if pending & 0b100:
+                errors = {n: await cpu.read1(n) for n in ERRORS}
+                raise AssertionError(f"frame {k}: error interrupt: {errors}")
             seen |= {name for bit, name in ((0, "MATCHES"), (1, "STREAKS")) if pending >> bit & 1}
             level = await cpu.read1("MATCH_LEVEL")
             if level:
@@ -120,12 +115,9 @@ async def _run(dut):
 
     fields = ["x", "y", "x2", "y2", "ssd", "second"]
     for k, exp in enumerate(expected):
-        ints = [sum(v << (32 * j) for j, v in enumerate(got_matches[k][i:i + MATCH_WORDS]))
-                for i in range(0, len(got_matches[k]), MATCH_WORDS)]
-        compare_records(f"matches of pair ({k - 1}, {k})", exp.matches, unpack(MatchLayout(), ints), fields)
-        s = unpack(StreakLayout(w, h), got_streaks[k])
-        compare_records(f"streaks of frame {k}", exp.streaks,
-                        {"class": s["cls"], "row": s["row"], "first": s["first"], "last": s["last"]},
+        compare_records(f"matches of pair ({k - 1}, {k})", exp.matches,
+                        unpack(MatchLayout(), _match_ints(got_matches[k])), fields)
+        compare_records(f"streaks of frame {k}", exp.streaks, _streak_records(got_streaks[k]),
                         ["class", "row", "first", "last"])
         assert k == 0 or len(exp.matches) > 0, "a pair without matches tests nothing"
     n = len(frames)
@@ -144,18 +136,53 @@ async def _run(dut):
 run_sensor = cocotb.test()(_run)
 
 
+async def camera_frame(dut, fv, lv, rgb):
+    """Drive one frame's camera samples on the camera clock."""
+    from cocotb.triggers import FallingEdge
+
+    words = rgb[:, 0].astype(int) | rgb[:, 1].astype(int) << 8 | rgb[:, 2].astype(int) << 16
+    for f, v, p in zip(fv.tolist(), lv.tolist(), words.tolist()):
+        await FallingEdge(dut.cam_clk)
+        dut.frame_valid.value, dut.line_valid.value, dut.rgb.value = int(f), int(v), p
+
+
+def _match_ints(words):
+    from heliovision.hdl.sensor import MATCH_WORDS
+
+    return [sum(v << (32 * j) for j, v in enumerate(words[i:i + MATCH_WORDS]))
+            for i in range(0, len(words), MATCH_WORDS)]
+
+
+def _streak_records(words):
+    from heliovision.hdl.sim.payload import unpack
+    from heliovision.hdl.streak import StreakLayout
+
+    s = unpack(StreakLayout(*SIZE), words)
+    return {"class": s["cls"], "row": s["row"], "first": s["first"], "last": s["last"]}
+
+
+#: The counters behind the error interrupt (docs/sensor.md).
+ERRORS = ("CAM_LOST", "CAM_BAD_LINES", "CAM_BAD_FRAMES", "HARRIS_FRAME_ERRORS", "HARRIS_OVERFLOW",
+          "STORE_FRAME_ERRORS", "MATCH_OVERFLOW", "COLOUR_FRAME_ERRORS", "COLOUR_OVERFLOW", "MATCH_LOST",
+          "STREAK_LOST")
+PARAMS = {"width": SIZE[0], "height": SIZE[1]}
+
+
+def _sim(sim, **cfg):
+    runner.run(sim, "sensor_system", "heliovision.hdl.sim.harness:SensorSystem", PARAMS, "tb.test_sensor",
+               env=cfg, extra_sources=[ZBT_SRAM])
+
+
 @pytest.mark.parametrize("cam_ns", [40, pytest.param(25, marks=pytest.mark.long)])
 def test_sensor_frames_through_the_bus(sim, cam_ns):
     """Four frames of a moving texture with a red and a cyan dot, camera at 25 MHz (and 40 MHz in
-    `make sim`): about 150 k cycles, each build of the whole sensor takes minutes."""
-    runner.run(sim, "sensor_system", "heliovision.hdl.sim.harness:SensorSystem",
-               {"width": SIZE[0], "height": SIZE[1]}, "tb.test_sensor",
-               env={"frames": 4, "seed": 61, "threshold": 400, "cam_ns": cam_ns}, extra_sources=[ZBT_SRAM])
+    `make sim`): about 150 k cycles; each build of the whole sensor takes minutes."""
+    _sim(sim, frames=4, seed=61, threshold=30, cam_ns=cam_ns)
 
 
 def test_model_scene_has_dots_and_features():
     frames = scene(4, 61)
     _, table, enable = class_words(CLASSES)
-    out = model.run(frames, model.Config(400, table, enable))
+    out = model.run(frames, model.Config(30, table, enable))
     assert all(set(f.streaks["class"].tolist()) == {0, 1} for f in out)
     assert all(len(f.matches) > 0 for f in out[1:]) and all(0 < len(f.features) < 40 for f in out)

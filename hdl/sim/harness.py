@@ -122,13 +122,14 @@ class SensorSystem(wiring.Component):
     ``CONTROL.SRAM_LATENCY`` at that value (its reset value is 3). Ports are the sensor's but ``sram``.
     """
 
-    def __init__(self, width, height, groups=1, lanes=4, camera=True, sram_latency=3, addr_bits=None):
+    def __init__(self, width, height, groups=1, lanes=4, camera=True, sram_latency=3, addr_bits=None,
+                 match_fifo=4096, streak_fifo=2048):
         from heliovision.hdl.model.frame_store import slot_geometry
         from heliovision.hdl.sensor import VisionSensor
 
         if addr_bits is None:        # just big enough for the 8 slots: a smaller model simulates faster
             addr_bits = slot_geometry(width, height, 8, ADDR_BITS)[1] + 3
-        self.sensor = VisionSensor(width, height, groups, lanes, camera, addr_bits)
+        self.sensor = VisionSensor(width, height, groups, lanes, camera, addr_bits, match_fifo, streak_fifo)
         self.addr_bits, self.sram_latency = addr_bits, sram_latency
         super().__init__({name: port for name, port in self.sensor.signature.members.items() if name != "sram"})
 
