@@ -21,8 +21,10 @@ def pytest_collection_modifyitems(items):
             item.add_marker(pytest.mark.sim)
             # A full 640x480 frame costs 1-4 minutes under Icarus but 15-60 s under Verilator:
             # `make test` runs it on Verilator, `make sim` on both.
-            # The integrated sensor likewise: Icarus simulates it at a few thousand cycles per second.
-            if ("vga" in item.name or "sensor" in item.name) and item.callspec.params.get("sim") == "icarus":
+            # The integrated sensor and the free-running long runs likewise: Icarus simulates them at a
+            # few thousand cycles per second.
+            slow = ("vga", "sensor", "freerun")
+            if any(s in item.name for s in slow) and item.callspec.params.get("sim") == "icarus":
                 item.add_marker(pytest.mark.long)
 
 

@@ -237,9 +237,10 @@ def test_freerun_pairs_under_back_pressure(sim):
     assert _check_capture(cap, frames, feats) >= 15
 
 
+@pytest.mark.long
 def test_freerun_vga_pair(sim):
-    """One 640 × 480 pair with more than 1,000 Harris features, four groups of 16 lanes: 1.4 M cycles
-    in seconds under Verilator (`make sim` also runs it under Icarus)."""
+    """One 640 × 480 pair with more than 1,000 Harris features, four groups of 16 lanes: 1.4 M cycles,
+    7 s under Verilator after a build of over a minute (`make sim`)."""
     frames, feats = scenario({"size": [640, 480], "frames": 2, "seed": 84})
     cap = capture.matcher(sim, frames, feats, groups=4, lanes=16, pause={"i": 10, "matches": 10}, seed=84)
     assert _check_capture(cap, frames, feats) >= 1000
@@ -289,7 +290,7 @@ def test_cli_match_rtl_equals_model(sim, tmp_path, capsys):
 
 @pytest.mark.parametrize("args,message", [
     (["missing.png", "a.png"], "cannot read image"),
-    (["a.png", "small.png"], "differ in size"),
+    (["a.png", "wide.png"], "differ in size"),
     (["small.png", "small.png"], "the correlator takes"),
     (["a.png", "b.png", "--groups", "0"], "--groups"),
 ])
@@ -298,5 +299,7 @@ def test_cli_match_errors(tmp_path, capsys, args, message):
 
     _frame_files(tmp_path)
     cv2.imwrite(str(tmp_path / "small.png"), np.zeros((20, 40), np.uint8))
+    # Both sizes the correlator takes: the size check of each image comes before the comparison.
+    cv2.imwrite(str(tmp_path / "wide.png"), np.zeros((SMALL[1], SMALL[0] + 10), np.uint8))
     code, _, err = _match_cli(capsys, *[tmp_path / a if a.endswith(".png") else a for a in args])
     assert code == 2 and message in err and "Traceback" not in err
