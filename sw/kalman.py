@@ -36,6 +36,12 @@ class DotFilter:
         self.p = np.full(2, self.p0)
         self._history = deque(maxlen=VELOCITY_LAG + 1)
 
+    def reset(self):
+        """Forget the estimate and its history (the dot is lost; the next measurement restarts it)."""
+        self.t = None
+        self.p = np.full(2, self.p0)
+        self._history.clear()
+
     @property
     def initialised(self):
         """Whether the filter has an estimate."""

@@ -11,11 +11,12 @@ class OutlierGate:
 
     A location is an outlier when, in x or in y, it is farther from the mean of the window than
     ``max(n_sigma · std, min_band)``. The lower limit keeps the band from collapsing when the
-    platform hardly moves (§V.C). An outlier enters the window clipped to the band's edge: the band
-    still follows a dot that moves faster than the window's mean, but one wild glitch cannot widen
-    it for the next ``window`` frames. When ``confirm`` outliers in a row agree with each other
-    (all within ``min_band`` of their mean) the dot has really moved, and they replace the window:
-    a jump is first rejected, then accepted (§VI.E).
+    platform hardly moves (§V.C). An outlier never enters the window: in its frame the window takes
+    the filter's estimate instead, so the band follows the track, and glitches, however often they
+    recur, do not widen it (clipped to the band's edge they did: a glitch every 2nd–5th frame grew
+    the band until it accepted them). When ``confirm`` outliers in a row agree with each other (all
+    within ``min_band`` of their mean) the dot has really moved, and they replace the window: a jump
+    is first rejected, then accepted (§VI.E).
 
     Parameters
     ----------
@@ -54,16 +55,21 @@ class OutlierGate:
         mean, half = band
         return bool(np.any(np.abs(np.asarray(z, dtype=float) - mean) > half))
 
-    def push(self, z, outlier=False):
-        """Record a location (the oldest leaves a full window): an inlier as it is, an outlier
-        clipped to the band, and ``confirm`` agreeing outliers in a row replace the window."""
+    def clear(self):
+        """Forget every location (a lost dot starts again with an open gate)."""
+        self._locations.clear()
+        self._pending.clear()
+
+    def push(self, z, outlier=False, estimate=None):
+        """Record a frame: an inlier location as it is; for an outlier, the filter's ``estimate``
+        (default: nothing) instead, and ``confirm`` agreeing outliers in a row replace the window."""
         z = np.asarray(z, dtype=float).copy()
         if not outlier or not self._locations:
             self._locations.append(z)
             self._pending.clear()
             return
-        mean, half = self.band()
-        self._locations.append(np.clip(z, mean - half, mean + half))
+        if estimate is not None:
+            self._locations.append(np.asarray(estimate, dtype=float).copy())
         self._pending.append(z)
         pts = np.asarray(self._pending[-self.confirm:])
         if len(pts) == self.confirm and np.all(np.abs(pts - pts.mean(axis=0)) <= self.min_band):

@@ -88,12 +88,79 @@ def test_one_wild_glitch_does_not_open_the_gate():
     red, cyan = np.array([300.0, 200.0]), np.array([250.0, 200.0])
     for _ in range(30):
         tr.step(red + rng.normal(0, 0.5, 2), cyan + rng.normal(0, 0.5, 2))
+    # 1000 px is beyond the 640 px image: refused as a detection (missing); 300 px lies inside.
     glitches = {0: 1000.0, 4: 300.0}
     for k in range(10):
         z = red + rng.normal(0, 0.5, 2) + [glitches.get(k, 0.0), 0.0]
         e = tr.step(z, cyan + rng.normal(0, 0.5, 2))
-        assert e.status["red"] == (OUTLIER if k in glitches else INLIER), k
+        assert e.status["red"] == {0: MISSING, 4: OUTLIER}.get(k, INLIER), k
+        assert e.rejected["red"] == (k == 0)
         assert abs(e.positions["red"][0] - 300) < 5, k
+    # Without image bounds the 1000 px glitch is an outlier, and still does not open the gate.
+    tr = TargetTracker(image_size=None)
+    for _ in range(30):
+        tr.step(red + rng.normal(0, 0.5, 2), cyan + rng.normal(0, 0.5, 2))
+    for k in range(10):
+        e = tr.step(red + rng.normal(0, 0.5, 2) + [glitches.get(k, 0.0), 0.0], cyan + rng.normal(0, 0.5, 2))
+        assert e.status["red"] == (OUTLIER if k in glitches else INLIER), k
+
+
+@pytest.mark.parametrize("period", [2, 3, 4, 5])
+def test_recurring_far_glitch_never_accepted(period):
+    """A glitch every 2nd..5th frame, far away but inside the image: it used to widen the band until
+    accepted (after 56-165 frames), dragging the estimate 600-900 px off."""
+    tr = TargetTracker(image_size=(2000, 2000))
+    rng = np.random.default_rng(period)
+    red, cyan = np.array([300.0, 200.0]), np.array([250.0, 200.0])
+    for _ in range(30):
+        tr.step(red + rng.normal(0, 0.5, 2), cyan + rng.normal(0, 0.5, 2))
+    for k in range(400):
+        glitch = k % period == 0
+        z = red + rng.normal(0, 0.5, 2) + ([1000.0, 0.0] if glitch else 0.0)
+        e = tr.step(z, cyan + rng.normal(0, 0.5, 2))
+        assert e.status["red"] == (OUTLIER if glitch else INLIER), k
+        assert np.linalg.norm(np.subtract(e.positions["red"], red)) < 3.0, k
+    assert tr.gates["red"].band()[1][0] < 11.0          # the band never widened
+
+
+@pytest.mark.parametrize("value", [1e308, 1e6, -1e6, 641.0 + 2.5])
+def test_absurd_finite_measurement_is_refused(value):
+    tr = TargetTracker()
+    red, cyan = np.array([300.0, 200.0]), np.array([250.0, 200.0])
+    for _ in range(30):
+        tr.step(red, cyan)
+    e = tr.step((value, 200.0), cyan)
+    assert e.valid is False or e.status["red"] == MISSING
+    assert e.rejected["red"] and e.status["red"] == MISSING
+    for _ in range(5):
+        e = tr.step(red, cyan)
+    assert e.positions["red"] == pytest.approx(tuple(red), abs=0.5)
+
+
+def test_coasting_limit_loses_the_target():
+    from heliovision.sw.target import COAST_FRAMES
+
+    tr = TargetTracker(reference=[[300.0, 200.0], [250.0, 200.0]])
+    for k in range(30):
+        tr.step((300.0 + 5 * k, 200.0), (250.0 + 5 * k, 200.0))
+    for j in range(100):
+        e = tr.step(None, None)
+        if j < COAST_FRAMES:
+            assert e.valid and not any(e.lost.values()), j     # coasting on the last velocity
+        else:
+            assert not e.valid and all(e.lost.values()) and "coasting limit" in e.reason, j
+    e = tr.step((100.0, 100.0), (50.0, 100.0))                 # anywhere: the gate starts open
+    assert e.status == {"red": INLIER, "cyan": INLIER} and e.valid
+
+
+def test_one_dot_coasting_limit():
+    tr = TargetTracker(dot_coast_frames=40)
+    for _ in range(30):
+        tr.step((300.0, 200.0), (250.0, 200.0))
+    for j in range(60):
+        e = tr.step(None, (250.0, 200.0))
+        assert e.lost["red"] == (j >= 40), j
+    assert e.positions["cyan"] == pytest.approx((250.0, 200.0))
 
 
 def test_paper_eq16_borrows_the_other_dots_velocity():
