@@ -12,6 +12,11 @@ import sys
 
 from heliovision.sw.commands import COMMANDS
 
+# --help is plain text: the module docstring's reStructuredText markup would show as it is.
+DESCRIPTION = ("heliovision COMMAND ... [--json]: the vision sensor's command line. Every command prints a "
+               "report, or with --json one JSON object on stdout; errors are one line on stderr (status 2).")
+EPILOG = "Start with 'heliovision demo'. 'heliovision COMMAND --help' describes a command; docs/cli.md all."
+
 
 class CommandError(Exception):
     """Bad input or a failed run, reported as one line on stderr."""
@@ -28,7 +33,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _parser():
-    parser = _Parser(prog="heliovision", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="heliovision", description=DESCRIPTION, epilog=EPILOG)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
     for name in COMMANDS:
         module = importlib.import_module(f"heliovision.sw.commands.{name}")

@@ -285,7 +285,7 @@ def test_cli_match_rtl_equals_model(sim, tmp_path, capsys):
                                 "--lanes", 16)
     assert code == 0, err
     assert out["backend"] == sim and out["pairs"] == ref["pairs"] and out["count"] > 0
-    assert (out["features"], out["skipped"], out["overflow"]) == (ref["features"], ref["skipped"], 0)
+    assert (out["feature_count"], out["skipped"], out["overflow"]) == (ref["feature_count"], ref["skipped"], 0)
 
 
 @pytest.mark.parametrize("args,message", [

@@ -68,7 +68,7 @@ def run(args):
     for p, fx, fy, ok in zip(pairs, x2, y2, valid):
         p.update({"x2_refined": round(float(fx), 4), "y2_refined": round(float(fy), 4), "refined": bool(ok)})
     result = {"width": w, "height": h, "backend": args.backend, "threshold": args.threshold,
-              "features": n_features, "skipped": skipped, "overflow": overflow, "count": len(pairs),
+              "feature_count": n_features, "skipped": skipped, "overflow": overflow, "count": len(pairs),
               "pairs": pairs}
     if simulation:
         result["simulation"] = simulation
@@ -76,7 +76,7 @@ def run(args):
 
 
 def text(result):
-    lines = [f"{result['count']} matches of {result['features']} features in "
+    lines = [f"{result['count']} matches of {result['feature_count']} features in "
              f"{result['width']}x{result['height']} "
              f"({result['backend']}; skipped {result['skipped']}, overflow {result['overflow']})",
              f"{'x':>5} {'y':>5} {'x2':>5} {'y2':>5} " + " ".join(f"{k:>8}" for k in QUALITY)
