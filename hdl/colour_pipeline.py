@@ -1,6 +1,6 @@
 """The colour pipeline: RGB → HSV → class mask → streak records. Spec: ``docs/streak.md``."""
 
-from amaranth import Module
+from amaranth import Module, Value
 from amaranth.lib import stream, wiring
 from amaranth.lib.wiring import In, Out
 
@@ -9,6 +9,7 @@ from heliovision.hdl.hsv import HSVLayout, RGBToHSV, rgb_to_hsv
 from heliovision.hdl.model.colour_class import MAX_CLASSES
 from heliovision.hdl.pixel import RGBLayout, pixel_stream
 from heliovision.hdl.streak import StreakLayout, find_streaks
+from heliovision.hdl.tap import Observed
 
 STATUS = ("frames", "frame_errors", "dropped", "error", "count", "overflow")
 
@@ -33,6 +34,8 @@ class ColourPipeline(wiring.Component):
         As for :class:`ColourClassifier`.
     frames, frame_errors, dropped, error, count, overflow : Out
         As for :class:`StreakFinder`.
+    seen_hsv, seen_mask : Out(:class:`heliovision.hdl.tap.Observed`)
+        The transfers of the HSV and class-mask images inside, for the sensor's image tap.
     """
 
     LATENCY = RGBToHSV.LATENCY + ColourClassifier.LATENCY
@@ -43,6 +46,7 @@ class ColourPipeline(wiring.Component):
             "i": In(pixel_stream(RGBLayout())), "o": Out(stream.Signature(StreakLayout(width, height))),
             "thresholds": In(thresholds_port()), "enable": In(MAX_CLASSES),
             **{name: Out(1 if name == "error" else 32) for name in STATUS},
+            "seen_hsv": Out(Observed()), "seen_mask": Out(Observed()),
         })
 
     def elaborate(self, platform):
@@ -53,4 +57,7 @@ class ColourPipeline(wiring.Component):
         rgb_to_hsv(m, self.i, hsv)
         classify(m, hsv, mask, self.thresholds, self.enable)
         find_streaks(m, mask, self.o, self, self.width, self.height, self.depth)
+        for seen, s in ((self.seen_hsv, hsv), (self.seen_mask, mask)):
+            m.d.comb += [seen.valid.eq(s.valid & s.ready), seen.pixel.data.eq(Value.cast(s.payload.data)),
+                         seen.pixel.sof.eq(s.payload.sof), seen.pixel.eol.eq(s.payload.eol)]
         return m

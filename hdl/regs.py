@@ -17,6 +17,9 @@ import dataclasses
 from heliovision.hdl.model.colour_class import MAX_CLASSES
 from heliovision.hdl.model.matcher import NEIGHBOURS, SSD_BITS
 
+#: Image-tap sources in TAP.SOURCE order (code k + 1; 0 is off): the images of the paper's Fig. 2 the
+#: sensor makes (``hdl/tap.py``).
+TAP_SOURCES = ("gray", "hsv", "mask", "rank", "harris")
 SENSOR_ID = 0x48564953          # "HVIS"
 VERSION = 0x00010000            # 1.0.0: major, minor, patch bytes (top to bottom, patch in bits 7:0)
 #: A match record (``MatchLayout``: x, y, x2, y2, then ssd, second and the neighbours) in 32-bit
@@ -74,6 +77,7 @@ STATUS = [
     ("COLOUR_OVERFLOW", "colour.overflow", "streak records lost to the streak finder's queue"),
     ("SRAM_A_STALLS", "sram.a_stalls", "cycles the frame store waited for the SRAM"),
     ("SRAM_B_STALLS", "sram.b_stalls", "cycles the matcher waited for the SRAM"),
+    ("RANK_FRAME_ERRORS", "rank.frame_errors", "framing errors seen by the rank transform"),
 ]
 
 
@@ -90,6 +94,10 @@ def _registers():
         )),
         Register("THRESHOLD", 0x010, "rw", "Harris minimum strength, 0..8191 (next frame)",
                  (Field("STRENGTH", 0, 13, "features below it are not reported"),), init=1),
+        Register("TAP", 0x014, "rw", "image tap: the internal image sent on the tap port (from the next whole "
+                 "frame of that image)",
+                 (Field("SOURCE", 0, 3, "0 off, " + ", ".join(f"{k + 1} {n}" for k, n in enumerate(TAP_SOURCES))
+                        + "; other codes are off"),)),
         Register("CLASS_ENABLE", 0x018, "rw", "colour classes in use, bit k = class k (next frame)",
                  (Field("MASK", 0, MAX_CLASSES, "enabled classes"),)),
         Register("IRQ_PENDING", 0x01C, "w1c", "interrupt causes (irq = PENDING & ENABLE)", (
@@ -110,6 +118,10 @@ def _registers():
         Register("BUS_EMPTY_READS", 0x044, "ro", "reads of an empty FIFO's data register (gave 0)"),
         Register("FRAMES_IN", 0x048, "ro", "frames admitted to the cores"),
         Register("FRAMES_DISCARDED", 0x04C, "ro", "frames discarded while ENABLE was 0"),
+        Register("TAP_LOST", 0x050, "ro", "tap pixels dropped because the tap port was not ready (the rest of "
+                 "their frame is dropped too)"),
+        Register("GATE_TIMEOUTS", 0x054, "ro", "frames admitted after the cores failed to finish the previous "
+                 "one within the frame gate's timeout"),
     ]
     for k in range(MAX_CLASSES):
         base = 0x080 + 8 * k

@@ -4,7 +4,7 @@ Spec: ``docs/sensor.md``; model: ``hdl/model/sensor.py``; tests: ``tb/test_senso
 """
 
 from amaranth import Cat, Module, Mux, Signal
-from amaranth.lib import wiring
+from amaranth.lib import stream, wiring
 from amaranth.lib.fifo import SyncFIFOBuffered
 from amaranth.lib.wiring import In, Out, connect
 
@@ -18,9 +18,11 @@ from heliovision.hdl.matcher import Matcher
 from heliovision.hdl.model.colour_class import MAX_CLASSES
 from heliovision.hdl.model.frame_store import slot_geometry
 from heliovision.hdl.pixel import PixelLayout, RGBLayout, pixel_stream
+from heliovision.hdl.rank import RankTransform
 from heliovision.hdl.rgb2gray import RGBToGray
 from heliovision.hdl.sram import ADDR_BITS, SRAMController, sram_bus
 from heliovision.hdl.ssd_group import MatchLayout
+from heliovision.hdl.tap import TAP_BITS, ImageTap
 from heliovision.hdl.wishbone import RegisterBank, wishbone_bus
 
 MATCH_WORDS = regs.MATCH_WORDS
@@ -54,6 +56,8 @@ class VisionSensor(wiring.Component):
         SRAM word-address bits.
     match_fifo, streak_fifo : int
         Words of the result FIFOs.
+    tap_fifo : int
+        Pixels of the image tap's FIFO.
 
     Attributes
     ----------
@@ -62,15 +66,18 @@ class VisionSensor(wiring.Component):
     sram : Out(sram_bus(addr_bits))
     wb : In(wishbone_bus(8))
     irq : Out(1)
+    tap : Out(pixel_stream(24))
+        The image chosen by register TAP (``hdl/tap.py``), whole frames; never stalls the sensor.
     """
 
     def __init__(self, width=640, height=480, groups=4, lanes=4, camera=True, addr_bits=ADDR_BITS,
-                 match_fifo=4096, streak_fifo=2048):
+                 match_fifo=4096, streak_fifo=2048, tap_fifo=512):
         self.width, self.height, self.groups, self.lanes = width, height, groups, lanes
         self.camera, self.addr_bits = camera, addr_bits
-        self.match_fifo, self.streak_fifo = match_fifo, streak_fifo
+        self.match_fifo, self.streak_fifo, self.tap_fifo = match_fifo, streak_fifo, tap_fifo
         slot_geometry(width, height, 8, addr_bits)              # raises when the SRAM is too small
-        members = {"sram": Out(sram_bus(addr_bits)), "wb": In(wishbone_bus(BUS_ADDR_BITS)), "irq": Out(1)}
+        members = {"sram": Out(sram_bus(addr_bits)), "wb": In(wishbone_bus(BUS_ADDR_BITS)), "irq": Out(1),
+                   "tap": Out(pixel_stream(TAP_BITS))}
         if camera:
             members.update({"frame_valid": In(1), "line_valid": In(1), "rgb": In(RGBLayout())})
         else:
@@ -160,7 +167,7 @@ class VisionSensor(wiring.Component):
         connect(m, admitted, rgb_fork.i)
         m.submodules.gray = gray = RGBToGray()
         connect(m, rgb_fork.o0, gray.i)
-        m.submodules.gray_fork = gray_fork = Broadcast(PixelLayout(8), 2)
+        m.submodules.gray_fork = gray_fork = Broadcast(PixelLayout(8), 3)
         connect(m, gray.o, gray_fork.i)
         m.submodules.harris = harris = Harris(self.width, self.height)
         connect(m, gray_fork.o0, harris.i)
@@ -180,14 +187,34 @@ class VisionSensor(wiring.Component):
         m.submodules.colour = colour = ColourPipeline(self.width, self.height)
         connect(m, rgb_fork.o1, colour.i)
         m.d.comb += [colour.thresholds.eq(self._active["classes"]), colour.enable.eq(self._active["enable"])]
+        m.submodules.rank = rank = RankTransform(self.width, self.height)
+        connect(m, gray_fork.o2, rank.i)
+        m.d.comb += rank.o.ready.eq(1)
+        self._tap(m, bank, {"gray": gray.o, "hsv": colour.seen_hsv, "mask": colour.seen_mask, "rank": rank.o,
+                            "harris": harris.response})
         # Frames the cores have finished, for the frame gate.
         with m.If(harris.features.valid & harris.features.ready & harris.features.payload.eof):
             m.d.sync += self._done_frames["harris"].eq(self._done_frames["harris"] + 1)
         m.d.comb += self._done_frames["colour"].eq(colour.frames)
         self._matcher, self._colour, self._sram = matcher, colour, sram
-        units = {"harris": harris, "store": store, "matcher": matcher, "colour": colour, "sram": sram}
+        units = {"harris": harris, "store": store, "matcher": matcher, "colour": colour, "sram": sram,
+                 "rank": rank}
         return {path: getattr(units[path.split(".")[0]], path.split(".")[1])
                 for _, path, _ in regs.STATUS if path.split(".")[0] in units}
+
+    def _tap(self, m, bank, images):
+        """The image tap on the images named in ``hdl/regs.py`` (streams are observed as they transfer)."""
+        m.submodules.tap = tap = ImageTap(self.height, self.tap_fifo)
+        for k, name in enumerate(regs.TAP_SOURCES):
+            image, seen = images[name], tap.sources[k]
+            if isinstance(image, stream.Interface):              # a stream: its transfers
+                m.d.comb += [seen.valid.eq(image.valid & image.ready), seen.pixel.sof.eq(image.payload.sof),
+                             seen.pixel.eol.eq(image.payload.eol), seen.pixel.data.eq(image.payload.data)]
+            else:
+                m.d.comb += seen.eq(image)
+        m.d.comb += tap.select.eq(bank.tap[:3])
+        connect(m, tap.o, wiring.flipped(self.tap))
+        self._tap_lost = tap.lost
 
     def _results(self, m, bank, status):
         """Match records (serialised into words) and streak records into the processor's FIFOs; a
@@ -258,14 +285,16 @@ class VisionSensor(wiring.Component):
             m.d.comb += getattr(bank, name.lower()).eq(value)
             if name in ("CAM_LOST", "CAM_BAD_LINES", "CAM_BAD_FRAMES", "HARRIS_FRAME_ERRORS",
                         "HARRIS_OVERFLOW", "STORE_FRAME_ERRORS", "MATCH_OVERFLOW", "COLOUR_FRAME_ERRORS",
-                        "COLOUR_OVERFLOW"):
+                        "COLOUR_OVERFLOW", "RANK_FRAME_ERRORS"):
                 error_sources.append(raw)
-        for path in ("match.lost", "streak.lost"):
+        status["tap.lost"] = self._tap_lost
+        for path in ("match.lost", "streak.lost", "tap.lost", "gate.timeouts"):
             raw, base = status[path], Signal(32, name=f"{path.replace('.', '_')}_base")
             with m.If(clear):
                 m.d.sync += base.eq(raw)
             m.d.comb += getattr(bank, path.replace(".", "_")).eq(raw - base)
-            error_sources.append(raw)
+            if path.endswith(".lost"):
+                error_sources.append(raw)
         m.d.comb += [bank.clear.eq(clear), bank.bus_unmapped.eq(bank.unmapped),
                      bank.bus_ro_writes.eq(bank.ro_writes), bank.bus_empty_reads.eq(bank.empty_reads)]
         error = Signal()

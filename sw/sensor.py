@@ -48,11 +48,24 @@ class Config:
 
 @dataclasses.dataclass
 class Run:
-    """The result of :func:`run`: one :class:`heliovision.hdl.model.sensor.Frame` per input frame,
-    and the simulation figures of an RTL backend (``None`` for the model)."""
+    """The result of :func:`run`.
+
+    Attributes
+    ----------
+    frames : list of :class:`heliovision.hdl.model.sensor.Frame`
+        One per input frame: the matches of pair (k−1, k), the streaks of frame k, and ``counters``
+        (the status registers; from an RTL backend, as the processor read them after frame k's
+        streaks; ``features`` is then ``None``, the processor does not read feature positions).
+    backend : str
+    tap : list of numpy.ndarray
+        The frames of the image tap (``tap=`` of :func:`run`), ``(H, W)`` or ``(H, W, 3)`` for HSV.
+    simulation : dict or None
+        Cycles, seconds and protocol violations of an RTL run.
+    """
 
     frames: list
     backend: str
+    tap: list = dataclasses.field(default_factory=list)
     simulation: dict = None
 
 
@@ -117,10 +130,142 @@ def _video(path, limit):
     return frames
 
 
-def run(frames, config=None, backend="model", groups=4, lanes=4):
-    """The sensor on ``frames`` (a sequence of equal-size RGB arrays): a :class:`Run`."""
+#: The system clock the frame rate is counted in (the paper's 100 MHz).
+CLOCK_HZ = 100_000_000
+
+
+def run(frames, config=None, backend="model", groups=4, lanes=4, tap=None, fps=30.0, **params):
+    """The sensor on ``frames`` (a sequence of equal-size RGB arrays): a :class:`Run`.
+
+    Parameters
+    ----------
+    frames : sequence of numpy.ndarray
+        ``(H, W, 3)`` uint8 frames, all of one size.
+    config : Config
+    backend : {"model", "icarus", "verilator"}
+    groups, lanes : int
+        Correlator organisation of the RTL (the model's results do not depend on it).
+    tap : str, optional
+        An image of :data:`heliovision.hdl.regs.TAP_SOURCES` to collect from the tap port.
+    fps : float
+        RTL: the camera's frame rate at :data:`CLOCK_HZ`; a frame starts no sooner than a frame
+        period after the previous one (0: as soon as the sensor takes it). A correlator slower than
+        the frames skips pairs (counted in STORE_SKIPPED; those frames have no matches).
+    params
+        Further :class:`heliovision.hdl.sim.harness.SensorRun` parameters (FIFO depths).
+    """
+    from heliovision.hdl.regs import TAP_SOURCES
+
     config = config or Config()
     frames = [np.asarray(f, np.uint8) for f in frames]
+    if tap is not None and tap not in TAP_SOURCES:
+        raise ValueError(f"tap {tap!r}: one of {', '.join(TAP_SOURCES)}")
     if backend == "model":
-        return Run(model.run(frames, config.model_config()), backend)
-    raise ValueError(f"backend {backend!r}: the integrated sensor runs on the model only, so far")
+        cfg = config.model_config()
+        return Run(model.run(frames, cfg), backend, [model.tap_image(f, cfg, tap) for f in frames] if tap else [])
+    from heliovision.sw.backend import run_rtl, simulation_report
+
+    frame_cycles = round(CLOCK_HZ / fps) if fps else 0
+    cap = run_rtl(backend, "sensor", frames, writes(config, tap), groups=groups, lanes=lanes,
+                  frame_cycles=frame_cycles, **params)
+    h, w = frames[0].shape[:2]
+    return Run(served(cap.records["reads"], len(frames), w, h), backend,
+               tap_frames(cap.records["tap"], w, h, tap) if tap else [], simulation_report(cap))
+
+
+def writes(config, tap=None):
+    """The processor's configuration writes for ``config``: ``(register, value)`` pairs."""
+    from heliovision.hdl.regs import TAP_SOURCES
+
+    cfg = config.model_config()
+    out = [("THRESHOLD", cfg.threshold)]
+    for k, (hl, hh, sl, sh, vl, vh) in enumerate(np.asarray(cfg.table).tolist()):
+        out += [(f"CLASS{k}_HS", hl | hh << 8 | sl << 16 | sh << 24), (f"CLASS{k}_V", vl | vh << 8)]
+    out += [("CLASS_ENABLE", cfg.enable), ("TAP", TAP_SOURCES.index(tap) + 1 if tap else 0), ("IRQ_ENABLE", 0b111)]
+    return out
+
+
+def served(reads, n_frames, width, height):
+    """Per-frame results from the words a :class:`heliovision.hdl.sim.processor.BusProcessor` read.
+
+    A service starts with the read of IRQ_PENDING and ends with its snapshot of the status registers.
+    The records of a pair are the next MATCH_FRAME_MATCHES minus newly lost ones in the order popped;
+    those of a frame's streaks, the next COLOUR_COUNT minus newly lost ones.
+    """
+    from heliovision.hdl import regs
+    from heliovision.hdl.model import matcher
+    from heliovision.hdl.sim.payload import unpack
+    from heliovision.hdl.sim.processor import SNAPSHOT
+    from heliovision.hdl.ssd_group import MatchLayout
+    from heliovision.hdl.streak import StreakLayout
+
+    name = {r.offset: r.name for r in regs.REGISTERS}
+    match_words, streak_words = [], []
+    frames = [model.Frame(k, np.zeros(0, matcher.PAIR_DTYPE), 0, _streaks(unpack(StreakLayout(width, height), [])),
+                          None) for k in range(n_frames)]
+    last = dict.fromkeys(SNAPSHOT, 0)
+    pending, snapshot = 0, {}
+    for offset, value in zip(reads["offset"].tolist(), reads["value"].tolist()):
+        reg = name[offset]
+        if reg == "IRQ_PENDING":
+            pending, snapshot = value, {}
+        elif reg == "MATCH_DATA":
+            match_words.append(value)
+        elif reg == "STREAK_DATA":
+            streak_words.append(value)
+        elif reg in SNAPSHOT:
+            snapshot[reg] = value
+            if reg != SNAPSHOT[-1]:
+                continue
+            if pending & 1 and snapshot["MATCH_FRAME"] + 1 < n_frames:
+                k = snapshot["MATCH_FRAME"] + 1
+                n = snapshot["MATCH_FRAME_MATCHES"] - (snapshot["MATCH_LOST"] - last["MATCH_LOST"])
+                recs = [sum(v << (32 * j) for j, v in enumerate(match_words[i:i + regs.MATCH_WORDS]))
+                        for i in range(0, n * regs.MATCH_WORDS, regs.MATCH_WORDS)]
+                del match_words[:n * regs.MATCH_WORDS]
+                frames[k].matches = _pairs(unpack(MatchLayout(), recs))
+                frames[k].skipped = snapshot["MATCH_SKIPPED"] - last["MATCH_SKIPPED"]
+            if pending & 2 and 0 < snapshot["COLOUR_FRAMES"] <= n_frames:
+                k = snapshot["COLOUR_FRAMES"] - 1
+                n = snapshot["COLOUR_COUNT"] - (snapshot["STREAK_LOST"] - last["STREAK_LOST"])
+                frames[k].streaks = _streaks(unpack(StreakLayout(width, height), streak_words[:n]))
+                del streak_words[:n]
+                frames[k].counters = dict(snapshot)
+            if pending & 1:
+                last["MATCH_LOST"], last["MATCH_SKIPPED"] = snapshot["MATCH_LOST"], snapshot["MATCH_SKIPPED"]
+            if pending & 2:
+                last["STREAK_LOST"] = snapshot["STREAK_LOST"]
+    return frames
+
+
+def _pairs(fields):
+    from heliovision.hdl.model import matcher
+
+    out = np.zeros(len(fields["x"]), matcher.PAIR_DTYPE)
+    for key in matcher.PAIR_DTYPE.names:
+        out[key] = fields[key]
+    return out
+
+
+def _streaks(fields):
+    from heliovision.hdl.model.streak import STREAK_DTYPE
+
+    out = np.zeros(len(fields["cls"]), STREAK_DTYPE)
+    for key, field in (("class", "cls"), ("row", "row"), ("first", "first"), ("last", "last")):
+        out[key] = fields[field]
+    return out
+
+
+def tap_frames(pixels, width, height, tap):
+    """The whole frames of a tap capture, shaped as images (HSV as ``(H, W, 3)``); a frame cut short
+    by lost tap pixels is left out (TAP_LOST counts them)."""
+    starts = np.flatnonzero(pixels["sof"])
+    out = []
+    for a, b in zip(starts, [*starts[1:], len(pixels["sof"])]):
+        if b - a != width * height:
+            continue
+        data = np.asarray(pixels["data"][a:b], np.int64).reshape(height, width)
+        if tap == "hsv":
+            data = np.stack([data & 0xFF, data >> 8 & 0xFF, data >> 16 & 0xFF], -1)
+        out.append(data.astype(np.uint8 if tap != "harris" else np.uint16))
+    return out

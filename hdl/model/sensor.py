@@ -10,7 +10,7 @@ import dataclasses
 
 import numpy as np
 
-from heliovision.hdl.model import harris, matcher
+from heliovision.hdl.model import harris, matcher, rank
 from heliovision.hdl.model.colour_class import classify
 from heliovision.hdl.model.hsv import rgb2hsv
 from heliovision.hdl.model.rgb2gray import rgb2gray
@@ -29,13 +29,16 @@ class Config:
 @dataclasses.dataclass
 class Frame:
     """What the processor reads about frame ``k``: the matches of pair (k−1, k) (none for the first
-    frame), the streak records of frame k, and the features detected in it."""
+    frame), the features of frame k−1 ``skipped`` by the correlator (template outside the frame),
+    the streak records of frame k, the features detected in it (the model's; the processor does not
+    read them), and ``counters`` (status registers as read; empty from the model)."""
 
     k: int
     matches: np.ndarray
     skipped: int
     streaks: np.ndarray
     features: np.ndarray
+    counters: dict = dataclasses.field(default_factory=dict)
 
 
 def run(frames, config):
@@ -53,3 +56,16 @@ def run(frames, config):
         out.append(Frame(k, pairs, skipped, recs, feats))
         previous = (gray, feats)
     return out
+
+
+def tap_image(rgb, config, tap):
+    """The image the tap port carries for ``rgb`` with TAP set to ``tap`` (``hdl/regs.py`` TAP_SOURCES)."""
+    rgb = np.asarray(rgb, np.uint8)
+    if tap in ("hsv", "mask"):
+        hsv = rgb2hsv(rgb)
+        return hsv if tap == "hsv" else classify(hsv, config.table, config.enable)
+    gray = rgb2gray(rgb)
+    images = {"gray": lambda: gray, "rank": lambda: rank.rank(gray), "harris": lambda: harris.response(gray)}
+    if tap not in images:
+        raise ValueError(f"unknown tap image {tap!r}")
+    return images[tap]()

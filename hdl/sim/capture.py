@@ -21,6 +21,7 @@ from heliovision.hdl.sim.payload import pack, pack_rgb_pixels, unpack
 HARRIS = "heliovision.hdl.harris:Harris"
 MATCHER_SYSTEM = "heliovision.hdl.sim.harness:MatcherSystem"
 COLOUR_PIPELINE = "heliovision.hdl.colour_pipeline:ColourPipeline"
+SENSOR_RUN = "heliovision.hdl.sim.harness:SensorRun"
 
 
 @dataclasses.dataclass
@@ -164,3 +165,34 @@ def colour_pipeline(sim, frames=None, table=None, enable=0xFF, pause=None, seed=
                      {"thresholds": word, "enable": enable}, pause=pause, seed=seed,
                      settle=64 * width + 512)
     return _capture({"o": StreakLayout(width, height)}, result)
+
+
+def sensor(sim, frames, writes, groups=4, lanes=4, frame_cycles=0, pause=None, seed=1, max_cycles=None, spec=None,
+           **params):
+    """The integrated sensor (:class:`heliovision.hdl.sim.harness.SensorRun`) on RGB frames.
+
+    ``writes`` are the processor's configuration writes, ``(register name, value)`` in order; a frame
+    starts ``frame_cycles`` after the previous one at the earliest (the camera's frame period). The run
+    ends when the processor has served the streaks of every frame and the matches (or the skip) of
+    every pair. Returns a :class:`Capture` with ``records["reads"]`` (``offset``, ``value`` of every
+    word the processor read, in order) and ``records["tap"]`` (the tap port's pixels).
+    ``params``: further :class:`SensorRun` parameters (``match_fifo``, ``tap_fifo`` …).
+    """
+    from heliovision.hdl import regs
+    from heliovision.hdl.pixel import PixelLayout
+    from heliovision.hdl.sim.processor import ReadLayout, WriteLayout
+    from heliovision.hdl.tap import TAP_BITS
+
+    height, width = np.asarray(frames[0]).shape[:2]
+    data, sof, eol = transfers(frames)
+    pixels = pack_rgb_pixels(np.asarray(data).reshape(-1, 3), sof, eol)
+    config = pack(WriteLayout(), offset=[regs.BY_NAME[n].offset for n, _ in writes], value=[v for _, v in writes],
+                  last=[j == len(writes) - 1 for j in range(len(writes))])
+    run = freerun.FreeRun(sim, "sensor_run", spec or SENSOR_RUN,
+                          {"width": width, "height": height, "groups": groups, "lanes": lanes, **params},
+                          until=["out_served_streaks", "out_served_matches + out_skipped_pairs"],
+                          extra_sources=[ZBT_SRAM])
+    result = run.run({"i": pixels, "config": list(config)}, {"frame_cycles": frame_cycles}, pause=pause, seed=seed,
+                     target=[len(frames), len(frames) - 1], settle=256,
+                     max_cycles=max_cycles or 32 * len(pixels) + (frame_cycles + 4_000_000) * len(frames))
+    return _capture({"reads": ReadLayout(), "tap": PixelLayout(TAP_BITS)}, result)

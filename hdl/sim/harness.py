@@ -1,6 +1,6 @@
 """The SRAM controller wired to the SRAM model, as one top level for simulation (``docs/sram.md``)."""
 
-from amaranth import ClockSignal, Instance, Module
+from amaranth import ClockSignal, Instance, Module, Signal
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out, connect
 
@@ -123,13 +123,13 @@ class SensorSystem(wiring.Component):
     """
 
     def __init__(self, width, height, groups=1, lanes=4, camera=True, sram_latency=3, addr_bits=None,
-                 match_fifo=4096, streak_fifo=2048):
+                 match_fifo=4096, streak_fifo=2048, tap_fifo=512):
         from heliovision.hdl.model.frame_store import slot_geometry
         from heliovision.hdl.sensor import VisionSensor
 
         if addr_bits is None:        # just big enough for the 8 slots: a smaller model simulates faster
             addr_bits = slot_geometry(width, height, 8, ADDR_BITS)[1] + 3
-        self.sensor = VisionSensor(width, height, groups, lanes, camera, addr_bits, match_fifo, streak_fifo)
+        self.sensor = VisionSensor(width, height, groups, lanes, camera, addr_bits, match_fifo, streak_fifo, tap_fifo)
         self.addr_bits, self.sram_latency = addr_bits, sram_latency
         super().__init__({name: port for name, port in self.sensor.signature.members.items() if name != "sram"})
 
@@ -148,4 +148,51 @@ class SensorSystem(wiring.Component):
             i_clk=ClockSignal(), i_latency=self.sram_latency, i_req=bus.req, i_we=bus.we, i_addr=bus.addr,
             i_be=bus.be, i_wdata=bus.wdata, o_rdata=bus.rdata,
         )
+        return m
+
+
+class SensorRun(wiring.Component):
+    """A :class:`SensorSystem` fed by a pixel stream and served by a
+    :class:`heliovision.hdl.sim.processor.BusProcessor`: the whole sensor as free-running simulations
+    see it (``heliovision.hdl.sim.capture.sensor``).
+
+    Pixels wait until the processor has made its configuration writes, and each frame's first pixel
+    until ``frame_cycles`` have passed since the previous one's, as a camera's frame rate paces them
+    (0: frames as fast as the sensor takes them). Ports: ``i`` (RGB pixels), ``frame_cycles``,
+    ``config`` (the writes), ``reads`` (every word the processor read), ``tap`` (the image tap) and
+    the processor's ``served_*`` and ``skipped_pairs`` counts.
+    """
+
+    COUNTS = ("served_matches", "served_streaks", "served_errors", "skipped_pairs")
+
+    def __init__(self, width, height, groups=1, lanes=4, sram_latency=3, addr_bits=None,
+                 match_fifo=4096, streak_fifo=2048, tap_fifo=512):
+        from heliovision.hdl.sim.processor import BusProcessor
+
+        self.system = SensorSystem(width, height, groups, lanes, False, sram_latency, addr_bits, match_fifo,
+                                   streak_fifo, tap_fifo)
+        self.cpu = BusProcessor()
+        cpu = self.cpu.signature.members
+        super().__init__({"i": self.system.signature.members["i"], "frame_cycles": In(32), "config": cpu["config"],
+                          "reads": cpu["reads"], "tap": self.system.signature.members["tap"],
+                          **{n: cpu[n] for n in self.COUNTS}})
+
+    def elaborate(self, platform):
+        m = Module()
+        m.submodules.system = system = self.system
+        m.submodules.cpu = cpu = self.cpu
+        connect(m, cpu.bus, system.wb)
+        connect(m, wiring.flipped(self.config), cpu.config)
+        connect(m, cpu.reads, wiring.flipped(self.reads))
+        connect(m, system.tap, wiring.flipped(self.tap))
+        since, started = Signal(32), Signal()          # cycles since the last frame started
+        go = Signal()
+        m.d.comb += go.eq(cpu.configured & ~(self.i.payload.sof & started & (since < self.frame_cycles)))
+        m.d.sync += since.eq(since + (since != 0xFFFF_FFFF))
+        with m.If(self.i.valid & self.i.ready & self.i.payload.sof):
+            m.d.sync += [since.eq(1), started.eq(1)]
+        m.d.comb += [cpu.irq.eq(system.irq), system.i.payload.eq(self.i.payload),
+                     system.i.valid.eq(self.i.valid & go), self.i.ready.eq(system.i.ready & go)]
+        for name in self.COUNTS:
+            m.d.comb += getattr(self, name).eq(getattr(cpu, name))
         return m
