@@ -5,23 +5,12 @@ import numpy as np
 import pytest
 
 from heliovision.sw.kalman import DotFilter
+from heliovision.sw.scenes import fig6_path
 from heliovision.sw.sort import OutlierGate
 from heliovision.sw.target import INLIER, MISSING, OUTLIER, TargetTracker, target_similarity
 from heliovision.sw.undistort import RadialModel
 
 OFFSET = np.array([50.0, 0.0])  # red is right of cyan
-
-
-def fig6_path():
-    """Target centre: a full circle (A to C), then an arc that takes the red dot out of the right
-    edge of the 640x480 image and back in lower down (D), then a leftward run."""
-    t = np.arange(120) / 120 * 2 * np.pi
-    circle = np.stack([320 + 120 * np.cos(t), 240 + 80 * np.sin(t)], axis=1)
-    s = np.linspace(0, np.pi, 120)
-    arc = np.stack([440 + 200 * np.sin(s), 240 + 70 * (1 - np.cos(s))], axis=1)
-    # Leave the arc at its final velocity, so that the path has no kink.
-    run = arc[-1] + np.arange(1, 40)[:, None] * (arc[-1] - arc[-2])
-    return np.concatenate([circle, arc, run])
 
 
 def track(tracker, red, cyan, visible_red, noise, seed):

@@ -13,4 +13,7 @@ COMMANDS = [
     "segment",
     "match",
     "regs",
+    "drift",
+    "track",
+    "demo",
 ]
