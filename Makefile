@@ -10,7 +10,7 @@ JOBS   ?= 2
 export HV_SIM := $(SIM)
 export HV_WAVES := $(WAVES)
 
-.PHONY: venv test sim verilog lint bench synth clean
+.PHONY: venv test sim verilog lint bench synth clean demo
 
 $(VENV)/.installed: pyproject.toml
 	test -x $(VPY) || $(PYTHON) -m venv $(VENV)
@@ -32,6 +32,10 @@ test: venv
 ## make sim: every cocotb simulation, full frames on both simulators; WAVES=1 writes FST waveforms
 sim: venv
 	$(VPY) -m pytest -n $(JOBS) -m sim tb
+
+## make demo: the paper's drift and target experiments, rendered and run (build/demo/report.md, fig5.png, fig6.png)
+demo: venv
+	$(VENV)/bin/heliovision demo --out build/demo
 
 ## make verilog: build/verilog/<core>.v for every core
 verilog: venv
