@@ -58,15 +58,20 @@ def fig5(experiments, path):
         Name -> ``(k, estimated, true, label)`` arrays and the y-axis label.
     """
     plt = _pyplot()
-    fig, axes = plt.subplots(1, len(experiments), figsize=(5 * len(experiments), 4))
-    for ax, (name, (k, est, true, label)) in zip(np.atleast_1d(axes), experiments.items(), strict=True):
-        ax.plot(k, est, "b-", label="RANSAC estimate, accumulated")
-        ax.plot(k, true, "k--", lw=0.8, label="true")
-        ax.set_title(name)
-        ax.set_xlabel("frame pair")
-        ax.set_ylabel(label)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
+    fig, axes = plt.subplots(2, len(experiments), figsize=(5 * len(experiments), 6), sharex="col",
+                             gridspec_kw={"height_ratios": [3, 1]}, squeeze=False)
+    for col, (name, (k, est, true, label)) in enumerate(experiments.items()):
+        top, bottom = axes[0, col], axes[1, col]
+        top.plot(k, est, "b-", label="RANSAC estimate, accumulated")
+        top.plot(k, true, "k--", lw=0.8, label="true")
+        top.set_title(name)
+        top.set_ylabel(label)
+        top.grid(alpha=0.3)
+        top.legend(fontsize=8)
+        bottom.plot(k, np.subtract(est, true), "r-", lw=0.8)
+        bottom.set_ylabel("estimate − true")
+        bottom.set_xlabel("frame pair")
+        bottom.grid(alpha=0.3)
     fig.suptitle("Fig. 5: similarity estimates accumulated over each sequence")
     fig.tight_layout()
     fig.savefig(path, dpi=100)

@@ -49,6 +49,10 @@ class Settings:
         in which both dots are inliers.
     target : bool
         Run the target path (False: drift only, and no target packets).
+    r_inlier : float
+        Variance of a dot's measured centre (pixels²): a blob's centroid is good to a few tenths of a
+        pixel (measured on rendered dots, ``tb/test_processor.py``), so 1 px² lets the filter follow
+        a turning dot; the tracker's own default (4) assumes a 2 px error.
     """
 
     drift: _drift.Settings = dataclasses.field(default_factory=_drift.Settings)
@@ -57,6 +61,7 @@ class Settings:
     undistort: object = None
     reference: object = None
     target: bool = True
+    r_inlier: float = 1.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -133,7 +138,7 @@ class Processor:
         self.accumulator = _drift.Accumulator(self.width, self.height)
         ref = self.settings.reference
         self.tracker = TargetTracker(reference=ref, undistort=self.settings.undistort,
-                                     image_size=(self.width, self.height))
+                                     image_size=(self.width, self.height), r_inlier=self.settings.r_inlier)
         self._auto_reference = ref is None
         self._sequence = 0
         self._previous_features = None

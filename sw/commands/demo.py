@@ -96,6 +96,12 @@ def drift_experiment(name, texture, size, pairs, backend, seed, queue=None):
             return abs(s.scale - 1)
         return abs(drift.centre_shift(s, w, h)[0])
 
+    def signed(s):            # what Fig. 5 draws: the motion itself, accumulated
+        if s is None:
+            return 1.0 if name == "scale" else 0.0
+        return s.rotation_deg if name == "rotation" else s.scale if name == "scale" else drift.centre_shift(s, w, h)[0]
+
+    accumulate = np.cumprod if name == "scale" else np.cumsum
     q_est = np.array([quantity(s) for s in est])
     q_true = np.array([quantity(s) for s in seq.truth])
     total_est, total_true = float(q_est.sum()), float(q_true.sum())
@@ -111,7 +117,8 @@ def drift_experiment(name, texture, size, pairs, backend, seed, queue=None):
         "features_median": float(np.median([p.features for p in rows])),
         "used_median": float(np.median([p.gates["ok"] for p in rows])),
         "inliers_median": float(np.median([p.inliers for p in rows])),
-        "series": {"estimated": np.cumsum(q_est).tolist(), "true": np.cumsum(q_true).tolist()},
+        "series": {"estimated": accumulate([signed(s) for s in est]).tolist(),
+                   "true": accumulate([signed(s) for s in seq.truth]).tolist()},
     }
 
 
@@ -241,8 +248,8 @@ def _figures(folder, drift, target):
 
     from heliovision.sw.plots import fig5, track_figure
 
-    labels = {"rotation": "accumulated rotation (deg)", "scale": "accumulated scale change Σ|s−1|",
-              "translation": "accumulated |x translation| (px)"}
+    labels = {"rotation": "accumulated rotation (deg)", "scale": "accumulated scale (product)",
+              "translation": "accumulated x translation (px)"}
     fig5({n: (np.arange(1, r["pairs"] + 1), r["series"]["estimated"], r["series"]["true"], labels[n])
           for n, r in drift.items()}, os.path.join(folder, "fig5.png"))
     s = target["series"]
