@@ -42,6 +42,15 @@ class DotFilter:
         self.p = np.full(2, self.p0)
         self._history.clear()
 
+    def restart(self, points):
+        """Start again on a track of consecutive locations (oldest first): the estimate is the newest,
+        and they are the history Eq. (15) takes its velocity from."""
+        points = np.asarray(points, dtype=float).reshape(-1, 2)
+        self.reset()
+        self.t = points[-1].copy()
+        for pt in points[-(VELOCITY_LAG + 1):-1]:
+            self._history.append(pt.copy())
+
     @property
     def initialised(self):
         """Whether the filter has an estimate."""

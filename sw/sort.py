@@ -15,8 +15,9 @@ class OutlierGate:
     the filter's estimate instead, so the band follows the track, and glitches, however often they
     recur, do not widen it (clipped to the band's edge they did: a glitch every 2nd–5th frame grew
     the band until it accepted them). When ``confirm`` outliers in a row agree with each other (all
-    within ``min_band`` of their mean) the dot has really moved, and they replace the window: a jump
-    is first rejected, then accepted (§VI.E).
+    within ``min_band`` of a straight path through them at constant speed) the dot has really moved, and
+    they replace the window: a jump is first rejected, then accepted (§VI.E), and a dot first seen
+    moving fast is acquired.
 
     Parameters
     ----------
@@ -62,17 +63,32 @@ class OutlierGate:
 
     def push(self, z, outlier=False, estimate=None):
         """Record a frame: an inlier location as it is; for an outlier, the filter's ``estimate``
-        (default: nothing) instead, and ``confirm`` agreeing outliers in a row replace the window."""
+        (default: nothing) instead, and ``confirm`` agreeing outliers in a row replace the window.
+
+        Returns the agreeing outliers, oldest first, when they did (the dot has a new track, and the
+        caller restarts its filter on it), else None."""
         z = np.asarray(z, dtype=float).copy()
         if not outlier or not self._locations:
             self._locations.append(z)
             self._pending.clear()
-            return
+            return None
         if estimate is not None:
             self._locations.append(np.asarray(estimate, dtype=float).copy())
         self._pending.append(z)
         pts = np.asarray(self._pending[-self.confirm:])
-        if len(pts) == self.confirm and np.all(np.abs(pts - pts.mean(axis=0)) <= self.min_band):
+        if len(pts) == self.confirm and self._agree(pts):
             self._locations.clear()
             self._locations.extend(pts)
             self._pending.clear()
+            return pts
+        return None
+
+    def _agree(self, pts):
+        """Whether consecutive outliers are one dot: within ``min_band`` of a straight path at constant
+        speed through them (from three on; of their mean for fewer), so that a dot moving faster than
+        ``min_band`` a frame is established too."""
+        if len(pts) < 3:
+            return bool(np.all(np.abs(pts - pts.mean(axis=0)) <= self.min_band))
+        t = np.arange(len(pts)) - (len(pts) - 1) / 2
+        slope = (t[:, None] * (pts - pts.mean(axis=0))).sum(axis=0) / (t**2).sum()
+        return bool(np.all(np.abs(pts - pts.mean(axis=0) - t[:, None] * slope) <= self.min_band))

@@ -181,8 +181,13 @@ class TargetTracker:
             f.predict(delta)
             if meas[d] is not None:
                 f.update(meas[d], self.r[status[d]])
+            track = None
             if f.initialised:
-                self.gates[d].push(meas[d] if meas[d] is not None else f.t, status[d] == OUTLIER, f.t)
+                track = self.gates[d].push(meas[d] if meas[d] is not None else f.t, status[d] == OUTLIER, f.t)
+            if track is not None:
+                # SORT established a new track from agreeing outliers: the filter restarts on it, since
+                # its estimate and Eq. (15) history belong to the place the dot has left.
+                f.restart(track)
             f.commit()
         self._coast(status)
         return self._estimate(status, rejected)

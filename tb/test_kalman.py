@@ -63,10 +63,33 @@ def test_abrupt_jump_first_rejected_then_accepted():
         status.append(e.status["red"])
         pos.append(e.positions["red"][0])
     first_ok = status.index(INLIER)
-    assert first_ok >= 2 and set(status[:first_ok]) == {OUTLIER}  # rejected at first
+    assert first_ok == 3 and set(status[:first_ok]) == {OUTLIER}  # rejected at first
     assert all(s == INLIER for s in status[first_ok:])  # then accepted for good
-    assert abs(pos[first_ok - 1] - 300) < 5  # outliers barely moved the estimate
-    assert abs(pos[-1] - 360) < 1.5  # and the filter has moved to the new place
+    assert abs(pos[first_ok - 2] - 300) < 5  # two outliers barely moved the estimate
+    assert abs(pos[first_ok - 1] - 360) < 1.5  # the third established the new place: the filter restarts there
+    assert abs(pos[-1] - 360) < 1.5
+
+
+def test_fast_dot_is_acquired():
+    """A dot first seen moving 25 px a frame (faster than the 10 px band of a one-location window):
+    three outliers on a straight path establish it, and the filter starts with their velocity."""
+    tr = TargetTracker(image_size=(2000, 2000))
+    status = []
+    for k in range(20):
+        e = tr.step((100.0 + 25 * k, 300.0), (50.0 + 25 * k, 300.0))
+        status.append(e.status["red"])
+    assert status[:4] == [INLIER, OUTLIER, OUTLIER, OUTLIER] and set(status[4:]) == {INLIER}
+    assert e.positions["red"] == pytest.approx((100.0 + 25 * 19, 300.0), abs=0.5)
+
+
+def test_three_scattered_glitches_do_not_establish_a_track():
+    tr = TargetTracker()
+    for _ in range(30):
+        tr.step((300.0, 200.0), (250.0, 200.0))
+    for z in ((500.0, 100.0), (100.0, 400.0), (550.0, 420.0)):
+        e = tr.step(z, (250.0, 200.0))
+        assert e.status["red"] == OUTLIER
+    assert e.positions["red"] == pytest.approx((300.0, 200.0), abs=1.0)
 
 
 def test_one_wild_glitch_does_not_open_the_gate():
