@@ -17,4 +17,5 @@ GROUPS = [
     "ransac",
     "components",
     "kalman",
+    "pipeline",
 ]
