@@ -141,7 +141,7 @@ class Processor:
                                      image_size=(self.width, self.height), r_inlier=self.settings.r_inlier)
         self._auto_reference = ref is None
         self._sequence = 0
-        self._previous_features = None
+        self._started = False
 
     def _packet(self, report):
         data = autopilot_link.encode(report, self._sequence)
@@ -152,12 +152,15 @@ class Processor:
         """Process one :class:`heliovision.hdl.model.sensor.Frame`; returns a :class:`FrameResult`."""
         packets = b""
         pair = None
-        if self._previous_features is not None:
-            pair = _drift.estimate_pair(frame.k, frame.matches, self._previous_features, self.width, self.height,
-                                       self.settings.drift)
+        if self._started:
+            # The features of frame k-1, as the processor knows them: every one the correlator took
+            # gave a pair or was skipped (template outside the frame); an RTL run reports no list.
+            features = len(frame.matches) + int(frame.skipped)
+            pair = _drift.estimate_pair(frame.k, frame.matches, features, self.width, self.height,
+                                        self.settings.drift)
             self.accumulator.add(pair.similarity if pair.valid else None)
             packets += self._packet(drift_report(pair))
-        self._previous_features = len(frame.features)
+        self._started = True
         dots, target = dict.fromkeys(DOTS), None
         if self.settings.target:
             dots = find_dots(frame.streaks, self.width, self.height, self.settings.classes, self.settings.min_mass)
