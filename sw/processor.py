@@ -45,8 +45,8 @@ class Settings:
     undistort : heliovision.sw.undistort.RadialModel or None
         Calibration (``heliovision calibrate``); None: no correction.
     reference : array_like or None
-        Reference dot pair ``[[x_red, y_red], [x_cyan, y_cyan]]`` (undistorted); None: the first frame
-        in which both dots are inliers.
+        Reference dot pair ``[[x_red, y_red], [x_cyan, y_cyan]]`` (undistorted); None: the filtered pair
+        of the first frame in which both dots are inliers (that frame reports "no reference pair").
     target : bool
         Run the target path (False: drift only, and no target packets).
     r_inlier : float
@@ -167,8 +167,8 @@ class Processor:
             target = self.tracker.step(*[None if dots[d] is None else (dots[d].x, dots[d].y) for d in DOTS])
             if self._auto_reference and self.tracker.reference is None and \
                     all(target.status[d] == INLIER for d in DOTS):
+                # From the next frame on, the target similarity is measured against this pair.
                 self.tracker.reference = np.array([target.positions[d] for d in DOTS])
-                target = self.tracker._estimate(target.status, target.rejected)
             packets += self._packet(autopilot_link.TargetReport.from_estimate(target))
         return FrameResult(frame.k, pair, self.accumulator.to_dict(), dots, target, packets)
 

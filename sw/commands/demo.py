@@ -223,6 +223,7 @@ def _run_jobs(jobs, n, bar):
         return [_work((kind, (*a, _Tick(bar)))) for kind, a in jobs]
     import concurrent.futures
     import multiprocessing
+    from queue import Empty
 
     with multiprocessing.Manager() as manager:
         queue = manager.Queue()
@@ -232,7 +233,7 @@ def _run_jobs(jobs, n, bar):
                 try:
                     queue.get(timeout=0.2)
                     bar.update()
-                except Exception:          # queue.Empty through the manager's proxy
+                except Empty:
                     pass
             return [f.result() for f in futures]
 
