@@ -20,6 +20,8 @@ from heliovision.hdl.model.matcher import NEIGHBOURS, SSD_BITS
 #: Image-tap sources in TAP.SOURCE order (code k + 1; 0 is off): the images of the paper's Fig. 2 the
 #: sensor makes (``hdl/tap.py``).
 TAP_SOURCES = ("gray", "hsv", "mask", "rank", "harris")
+#: Interrupt causes in IRQ_PENDING (bits 0 up).
+IRQ_CAUSES = 5
 SENSOR_ID = 0x48564953          # "HVIS"
 VERSION = 0x00010000            # 1.0.0: major, minor, patch bytes (top to bottom, patch in bits 7:0)
 #: A match record (``MatchLayout``: x, y, x2, y2, then ssd, second and the neighbours) in 32-bit
@@ -78,6 +80,9 @@ STATUS = [
     ("SRAM_A_STALLS", "sram.a_stalls", "cycles the frame store waited for the SRAM"),
     ("SRAM_B_STALLS", "sram.b_stalls", "cycles the matcher waited for the SRAM"),
     ("RANK_FRAME_ERRORS", "rank.frame_errors", "framing errors seen by the rank transform"),
+    ("FRAME_PADDED", "reframe.padded", "pixels (0) added to complete camera lines and frames cut short"),
+    ("FRAME_CUT", "reframe.cut", "camera pixels outside the frame geometry (long lines and frames, before a "
+     "frame start), dropped"),
 ]
 
 
@@ -104,9 +109,11 @@ def _registers():
             Field("MATCHES", 0, 1, "the matches of a pair are all in the match FIFO"),
             Field("STREAKS", 1, 1, "the streak records of a frame are all in the streak FIFO"),
             Field("ERROR", 2, 1, "a framing error, a lost pixel or a lost feature, match or record"),
+            Field("MATCH_HALF", 3, 1, "the match FIFO has filled to half its depth: drain it before it overflows"),
+            Field("STREAK_HALF", 4, 1, "the streak FIFO has filled to half its depth"),
         )),
         Register("IRQ_ENABLE", 0x020, "rw", "interrupt enables, bits as IRQ_PENDING",
-                 (Field("MASK", 0, 3, "enabled causes"),)),
+                 (Field("MASK", 0, IRQ_CAUSES, "enabled causes"),)),
         Register("MATCH_DATA", 0x024, "pop", "match FIFO: MATCH_WORDS words per record, least significant first"),
         Register("MATCH_LEVEL", 0x028, "ro", "words in the match FIFO"),
         Register("MATCH_LOST", 0x02C, "ro", "match records lost to a full match FIFO"),

@@ -19,6 +19,7 @@ from heliovision.hdl.model.colour_class import MAX_CLASSES
 from heliovision.hdl.model.frame_store import slot_geometry
 from heliovision.hdl.pixel import PixelLayout, RGBLayout, pixel_stream
 from heliovision.hdl.rank import RankTransform
+from heliovision.hdl.reframe import Reframer
 from heliovision.hdl.rgb2gray import RGBToGray
 from heliovision.hdl.sram import ADDR_BITS, SRAMController, sram_bus
 from heliovision.hdl.ssd_group import MatchLayout
@@ -99,13 +100,25 @@ class VisionSensor(wiring.Component):
         return m
 
     def _ingress(self, m, clear):
-        """The camera ingress (or the stream port); returns its pixel stream and its counters."""
+        """The camera ingress (or the stream port) and the reframer; returns the pixel stream of whole
+        frames and the counters."""
+        m.submodules.reframe = reframe = Reframer(self.width, self.height)
+        status = {"reframe.padded": reframe.padded, "reframe.cut": reframe.cut}
         if not self.camera:
-            return self.i, {}
+            connect(m, wiring.flipped(self.i), reframe.i)
+            return reframe.o, status
         m.submodules.camera = cam = CameraIngress(self.width, self.height)
         m.d.comb += [cam.frame_valid.eq(self.frame_valid), cam.line_valid.eq(self.line_valid),
                      cam.rgb.eq(self.rgb), cam.clear.eq(clear)]
-        return cam.o, {f"camera.{n}": getattr(cam, n) for n in ("frames", "lost", "bad_lines", "bad_frames")}
+        connect(m, cam.o, reframe.i)
+        # A wrong-size frame or lost pixels: the camera's frame is over, pad it now, in the blanking.
+        for k, count in enumerate((cam.lost, cam.bad_frames)):
+            last = Signal(32, name=f"reframe_fault_last{k}")
+            m.d.sync += last.eq(count)
+            with m.If(last != count):
+                m.d.comb += reframe.ended.eq(1)
+        status.update({f"camera.{n}": getattr(cam, n) for n in ("frames", "lost", "bad_lines", "bad_frames")})
+        return reframe.o, status
 
     def _gate(self, m, source, bank, status):
         """Admit whole frames: a ``sof`` waits until the cores have finished every earlier frame, then
@@ -120,29 +133,20 @@ class VisionSensor(wiring.Component):
         waited = Signal(range(GATE_TIMEOUT + 1))
         self._gate_timeouts = Signal(32)
         m.d.comb += idle.eq((self._done_frames["harris"] == entered) & (self._done_frames["colour"] == entered))
-        # A camera fault (a wrong-size line or frame, lost pixels) ends the frame early in the cores,
-        # and Harris completes such a frame only as the next one pushes it through: do not wait.
-        faulted = Signal()
-        fault_counts = [status[f"camera.{n}"] for n in ("lost", "bad_lines", "bad_frames")] if status else []
-        for k, count in enumerate(fault_counts):
-            last = Signal(32, name=f"gate_fault_last{k}")
-            m.d.sync += last.eq(count)
-            with m.If(last != count):
-                m.d.sync += faulted.eq(1)
         sof = source.valid & source.payload.sof
         opened = Signal()                    # the sof on offer was released and waits to transfer
         release = Signal()
-        m.d.comb += release.eq(sof & ~opened & (idle | faulted | (waited == GATE_TIMEOUT)))
+        m.d.comb += release.eq(sof & ~opened & (idle | (waited == GATE_TIMEOUT)))
         with m.If(sof & ~opened & ~release):
             m.d.sync += waited.eq(waited + 1)
         with m.If(release):
-            m.d.sync += [opened.eq(1), waited.eq(0), admit.eq(bank.control[0]), faulted.eq(0)]
+            m.d.sync += [opened.eq(1), waited.eq(0), admit.eq(bank.control[0])]
             m.d.sync += [self._active["threshold"].eq(bank.threshold[:13]),
                          self._active["enable"].eq(bank.class_enable[:MAX_CLASSES]),
                          self._active["classes"].eq(Cat(*(Cat(getattr(bank, f"class{k}_hs"),
                                                               getattr(bank, f"class{k}_v")[:16])
                                                           for k in range(MAX_CLASSES))))]
-            with m.If(~idle & ~faulted):
+            with m.If(~idle):
                 m.d.sync += self._gate_timeouts.eq(self._gate_timeouts + 1)
             with m.If(bank.control[0]):
                 m.d.sync += entered.eq(entered + 1)
@@ -257,6 +261,14 @@ class VisionSensor(wiring.Component):
         m.d.comb += [bank.streak_data.eq(sf.r_data), bank.streak_data_valid.eq(sf.r_rdy),
                      sf.r_en.eq(bank.streak_data_pop), bank.streak_level.eq(sf.level)]
         status["streak.lost"] = slost
+        # Half-full causes, on the rising edge: a processor draining at each pair or frame alone would
+        # need a FIFO of a whole pair (2,636 records of the paper: 23,724 words).
+        self._irq_half = []
+        for fifo, depth in ((mf, self.match_fifo), (sf, self.streak_fifo)):
+            half, was = Signal(), Signal()
+            m.d.comb += half.eq(fifo.level >= depth // 2)
+            m.d.sync += was.eq(half)
+            self._irq_half.append(half & ~was)
         # A frame's records are complete when the pipeline finished it and then stayed quiet.
         frames_seen, quiet = Signal(32), Signal(6)
         self._irq_streaks = Signal()
@@ -285,7 +297,7 @@ class VisionSensor(wiring.Component):
             m.d.comb += getattr(bank, name.lower()).eq(value)
             if name in ("CAM_LOST", "CAM_BAD_LINES", "CAM_BAD_FRAMES", "HARRIS_FRAME_ERRORS",
                         "HARRIS_OVERFLOW", "STORE_FRAME_ERRORS", "MATCH_OVERFLOW", "COLOUR_FRAME_ERRORS",
-                        "COLOUR_OVERFLOW", "RANK_FRAME_ERRORS"):
+                        "COLOUR_OVERFLOW", "RANK_FRAME_ERRORS", "FRAME_PADDED", "FRAME_CUT"):
                 error_sources.append(raw)
         status["tap.lost"] = self._tap_lost
         for path in ("match.lost", "streak.lost", "tap.lost", "gate.timeouts"):
@@ -303,6 +315,6 @@ class VisionSensor(wiring.Component):
             m.d.sync += last.eq(raw)
             with m.If(last != raw):
                 m.d.comb += error.eq(1)
-        m.d.comb += bank.irq_pending_set.eq(Cat(self._irq_matches, self._irq_streaks, error))
-        m.d.comb += self.irq.eq((bank.irq_pending & bank.irq_enable)[:3].any())
+        m.d.comb += bank.irq_pending_set.eq(Cat(self._irq_matches, self._irq_streaks, error, *self._irq_half))
+        m.d.comb += self.irq.eq((bank.irq_pending & bank.irq_enable)[:regs.IRQ_CAUSES].any())
 

@@ -42,9 +42,11 @@ class Frame:
 
 
 def run(frames, config):
-    """Per RGB frame, the :class:`Frame` the sensor reports."""
+    """Per RGB frame, the :class:`Frame` the sensor reports; ``config`` is one :class:`Config` or one
+    per frame (the configuration a frame was admitted with, ``docs/sensor.md``)."""
+    configs = config if isinstance(config, (list, tuple)) else [config] * len(frames)
     out, previous = [], None
-    for k, rgb in enumerate(frames):
+    for k, (rgb, config) in enumerate(zip(frames, configs)):
         rgb = np.asarray(rgb, np.uint8)
         gray = rgb2gray(rgb)
         feats = harris.features(gray, config.threshold)
@@ -65,7 +67,7 @@ def tap_image(rgb, config, tap):
         hsv = rgb2hsv(rgb)
         return hsv if tap == "hsv" else classify(hsv, config.table, config.enable)
     gray = rgb2gray(rgb)
-    images = {"gray": lambda: gray, "rank": lambda: rank.rank(gray), "harris": lambda: harris.response(gray)}
+    images = {"gray": lambda: gray, "rank": lambda: rank.rank(gray), "harris": lambda: harris.response(gray)[0]}
     if tap not in images:
         raise ValueError(f"unknown tap image {tap!r}")
     return images[tap]()

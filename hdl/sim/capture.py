@@ -175,7 +175,8 @@ def sensor(sim, frames, writes, groups=4, lanes=4, frame_cycles=0, pause=None, s
     starts ``frame_cycles`` after the previous one at the earliest (the camera's frame period). The run
     ends when the processor has served the streaks of every frame and the matches (or the skip) of
     every pair. Returns a :class:`Capture` with ``records["reads"]`` (``offset``, ``value`` of every
-    word the processor read, in order) and ``records["tap"]`` (the tap port's pixels).
+    word the processor read, in order), ``records["tap"]`` (the tap port's pixels) and one event
+    ``(cycle, "frame_in")`` per frame entering the sensor.
     ``params``: further :class:`SensorRun` parameters (``match_fifo``, ``tap_fifo`` …).
     """
     from heliovision.hdl import regs
@@ -190,6 +191,7 @@ def sensor(sim, frames, writes, groups=4, lanes=4, frame_cycles=0, pause=None, s
                   last=[j == len(writes) - 1 for j in range(len(writes))])
     run = freerun.FreeRun(sim, "sensor_run", spec or SENSOR_RUN,
                           {"width": width, "height": height, "groups": groups, "lanes": lanes, **params},
+                          events={"frame_in": []},
                           until=["out_served_streaks", "out_served_matches + out_skipped_pairs"],
                           extra_sources=[ZBT_SRAM])
     result = run.run({"i": pixels, "config": list(config)}, {"frame_cycles": frame_cycles}, pause=pause, seed=seed,

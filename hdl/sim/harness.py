@@ -160,7 +160,8 @@ class SensorRun(wiring.Component):
     until ``frame_cycles`` have passed since the previous one's, as a camera's frame rate paces them
     (0: frames as fast as the sensor takes them). Ports: ``i`` (RGB pixels), ``frame_cycles``,
     ``config`` (the writes), ``reads`` (every word the processor read), ``tap`` (the image tap) and
-    the processor's ``served_*`` and ``skipped_pairs`` counts.
+    the processor's ``served_*`` and ``skipped_pairs`` counts, and ``frame_in``, high in the cycle
+    a frame's first pixel enters the sensor.
     """
 
     COUNTS = ("served_matches", "served_streaks", "served_errors", "skipped_pairs")
@@ -175,7 +176,7 @@ class SensorRun(wiring.Component):
         cpu = self.cpu.signature.members
         super().__init__({"i": self.system.signature.members["i"], "frame_cycles": In(32), "config": cpu["config"],
                           "reads": cpu["reads"], "tap": self.system.signature.members["tap"],
-                          **{n: cpu[n] for n in self.COUNTS}})
+                          **{n: cpu[n] for n in self.COUNTS}, "frame_in": Out(1)})
 
     def elaborate(self, platform):
         m = Module()
@@ -191,6 +192,7 @@ class SensorRun(wiring.Component):
         m.d.sync += since.eq(since + (since != 0xFFFF_FFFF))
         with m.If(self.i.valid & self.i.ready & self.i.payload.sof):
             m.d.sync += [since.eq(1), started.eq(1)]
+            m.d.comb += self.frame_in.eq(1)
         m.d.comb += [cpu.irq.eq(system.irq), system.i.payload.eq(self.i.payload),
                      system.i.valid.eq(self.i.valid & go), self.i.ready.eq(system.i.ready & go)]
         for name in self.COUNTS:

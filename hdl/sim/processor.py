@@ -37,7 +37,8 @@ class BusProcessor(wiring.Component):
 
     First the writes offered on ``config`` are made, up to the one marked ``last`` (``configured``
     rises then). Then, on each ``irq``: read IRQ_PENDING and write it back (clearing it); read
-    MATCH_LEVEL and pop that many MATCH_DATA words; the same for the streak FIFO; read every
+    MATCH_LEVEL and pop that many MATCH_DATA words; the same for the streak FIFO (whatever the cause,
+    so a half-full cause empties its FIFO); read every
     :data:`SNAPSHOT` register; count the causes served (``served_matches`` … ``served_errors``).
     Every read goes out on ``reads``; a consumer that is not ready stalls the processor, as a slow
     processor would stall (the sensor's FIFOs fill meanwhile).
@@ -66,7 +67,7 @@ class BusProcessor(wiring.Component):
         m = Module()
         bus, report = self.bus, self.reads
         offset, wdata = Signal(10), Signal(32)               # the register of the next access
-        pending, count = Signal(3), Signal(32)
+        pending, count = Signal(regs.IRQ_CAUSES), Signal(32)
         snap = Signal(range(len(SNAPSHOT)))
         following = Signal(10)                               # offset of SNAPSHOT[snap + 1]
         with m.Switch(snap):
@@ -124,7 +125,7 @@ class BusProcessor(wiring.Component):
             with m.State("PENDING"):
                 read_then("CLEAR")
                 with m.If(done):
-                    m.d.sync += [pending.eq(bus.dat_r[:3]), wdata.eq(bus.dat_r)]
+                    m.d.sync += [pending.eq(bus.dat_r), wdata.eq(bus.dat_r)]
             with m.State("CLEAR"):
                 access(write=True)
                 with m.If(done):
