@@ -27,22 +27,25 @@ MAX_FRAMES = 100_000
 
 @dataclasses.dataclass
 class Config:
-    """The sensor's configuration: Harris ``threshold``, colour ``classes`` (a list of class dicts as in
-    a classes file, ``docs/cli.md``; default: the paper's red and cyan)."""
+    """The sensor's configuration: Harris ``threshold`` and the colour classes, as ``classes`` (class
+    dicts as in a classes file, ``docs/cli.md``) or as a threshold ``table`` and ``enable`` mask
+    (:func:`heliovision.sw.classes.read_classes`); neither: the paper's red and cyan."""
 
     threshold: int = 1
     classes: list = None
+    table: np.ndarray = None
+    enable: int = None
 
     def model_config(self):
         from heliovision.hdl.model.colour_class import threshold_table
+        from heliovision.sw.classes import DEFAULT_CLASSES, read_classes
 
-        classes = self.classes
-        if classes is None:
-            from heliovision.sw.commands.segment import DEFAULT_CLASSES, read_classes
-
-            _, table, enable = read_classes(str(DEFAULT_CLASSES))
+        if self.table is not None:
+            table, enable = np.asarray(self.table), int(self.enable)
+        elif self.classes is not None:
+            table, enable = threshold_table(self.classes)
         else:
-            table, enable = threshold_table(classes)
+            _, table, enable = read_classes(str(DEFAULT_CLASSES))
         return model.Config(self.threshold, table, enable)
 
 
@@ -175,13 +178,14 @@ def run(frames, config=None, backend="model", groups=4, lanes=4, tap=None, fps=3
 
 def writes(config, tap=None):
     """The processor's configuration writes for ``config``: ``(register, value)`` pairs."""
-    from heliovision.hdl.regs import TAP_SOURCES
+    from heliovision.hdl.regs import IRQ_CAUSES, TAP_SOURCES
 
     cfg = config.model_config()
     out = [("THRESHOLD", cfg.threshold)]
     for k, (hl, hh, sl, sh, vl, vh) in enumerate(np.asarray(cfg.table).tolist()):
         out += [(f"CLASS{k}_HS", hl | hh << 8 | sl << 16 | sh << 24), (f"CLASS{k}_V", vl | vh << 8)]
-    out += [("CLASS_ENABLE", cfg.enable), ("TAP", TAP_SOURCES.index(tap) + 1 if tap else 0), ("IRQ_ENABLE", 0b111)]
+    out += [("CLASS_ENABLE", cfg.enable), ("TAP", TAP_SOURCES.index(tap) + 1 if tap else 0),
+            ("IRQ_ENABLE", (1 << IRQ_CAUSES) - 1)]
     return out
 
 

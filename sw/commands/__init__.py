@@ -13,6 +13,7 @@ COMMANDS = [
     "segment",
     "match",
     "regs",
+    "sensor",
     "drift",
     "track",
     "demo",
