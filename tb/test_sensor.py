@@ -34,7 +34,7 @@ def scene(n, seed, shift=(2, 1)):
         g = big[margin - j * shift[1]:margin - j * shift[1] + h, margin - j * shift[0]:margin - j * shift[0] + w]
         rgb = np.repeat(g[..., None] * 0.7 + 20, 3, -1)
         for colour, sign in DOTS:
-            cx, cy = w / 2 + sign * (12 + 2 * j), h / 2 + sign * 5
+            cx, cy = w / 2 + sign * (12 + 2 * (j % 4)), h / 2 + sign * 5
             rgb[(xx - cx) ** 2 + (yy - cy) ** 2 < 25] = colour
         rgb += rng.normal(0, 2, rgb.shape)
         frames.append(np.clip(rgb, 0, 255).astype(np.uint8))
@@ -50,10 +50,143 @@ def class_words(classes):
     return out, table, enable
 
 
-async def _run(dut):
-    from cocotb.clock import Clock
-    from cocotb.triggers import ClockCycles, RisingEdge, with_timeout
+#: A step of a scenario: the frame the camera sends and what the processor does about it.
+#: ``fault``: None, "short" (5 lines missing) or "long_line" (line 10 is 7 pixels long);
+#: ``serve``: the processor serves the interrupts of this frame; ``threshold``: a THRESHOLD write
+#: in the middle of this frame (it takes effect at the next frame).
+CLEAN = {"fault": None, "serve": True, "threshold": None}
 
+
+def scenario(name):
+    """The steps of a named scenario."""
+    if name == "frames":
+        return [dict(CLEAN) for _ in range(4)]
+    if name == "faults":
+        steps = [dict(CLEAN) for _ in range(14)]
+        for k in (2, 3):                              # the processor stops reading for two frames
+            steps[k]["serve"] = False
+        steps[6]["fault"], steps[9]["fault"] = "short", "long_line"
+        steps[11]["threshold"] = FAULTS_THRESHOLD // 2
+        return steps
+    if name.startswith("fault:"):                     # one camera fault in frame 2 of 5
+        steps = [dict(CLEAN) for _ in range(5)]
+        steps[2]["fault"] = name.split(":")[1]
+        return steps
+    raise ValueError(name)
+
+
+def expected_results(frames, steps, threshold, table, enable):
+    """The model's results with the configuration each frame was admitted with."""
+    configs, current = [], threshold
+    for step in steps:
+        configs.append(model.Config(current, table, enable))
+        current = step["threshold"] if step["threshold"] is not None else current
+    return model.run(frames, configs)
+
+
+def checked(steps):
+    """Per step, whether its streaks and the matches of pair (k−1, k) have a defined outcome: the
+    frames are whole, the processor served them, and it had emptied the FIFOs before."""
+    out = []
+    for k, step in enumerate(steps):
+        clean = step["fault"] is None and step["serve"]
+        prev_ok = k > 0 and steps[k - 1]["fault"] is None
+        out.append({"streaks": clean, "pair": clean and prev_ok})
+    return out
+
+
+class SensorTB:
+    """Camera on its own clock, a processor on the bus (``tb.wishbone_master.Processor``)."""
+
+    def __init__(self, dut, cfg):
+        from cocotb.clock import Clock
+
+        self.dut, self.cfg = dut, cfg
+        for name in ("frame_valid", "line_valid", "rgb"):
+            getattr(dut, name).value = 0
+        Clock(dut.clk, 10, unit="ns").start()
+        Clock(dut.cam_clk, cfg["cam_ns"], unit="ns").start()
+        self.cpu = Processor(dut, cfg["seed"])
+
+    async def reset(self):
+        from cocotb.triggers import ClockCycles
+
+        self.dut.rst.value = self.dut.cam_rst.value = 1
+        await ClockCycles(self.dut.clk, 4)
+        self.dut.rst.value = self.dut.cam_rst.value = 0
+        await ClockCycles(self.dut.clk, 2)
+
+    async def camera(self, fv, lv, rgb, halfway=None):
+        """Drive one frame's camera samples; ``halfway`` (a coroutine function) runs from its middle."""
+        import cocotb
+        from cocotb.triggers import FallingEdge
+
+        words = rgb[:, 0].astype(int) | rgb[:, 1].astype(int) << 8 | rgb[:, 2].astype(int) << 16
+        task = None
+        for j, (f, v, p) in enumerate(zip(fv.tolist(), lv.tolist(), words.tolist())):
+            await FallingEdge(self.dut.cam_clk)
+            self.dut.frame_valid.value, self.dut.line_valid.value, self.dut.rgb.value = int(f), int(v), p
+            if halfway and j == len(words) // 2:
+                task = cocotb.start_soon(halfway())
+        if task:
+            await task
+
+    async def serve(self, k, want, errors=False):
+        """Serve interrupts until the causes in ``want`` were seen; returns ``(pairs, streak words)``
+        where ``pairs`` maps MATCH_FRAME to the records of that pair."""
+        from cocotb.triggers import RisingEdge, SimTimeoutError, with_timeout
+
+        w, h = SIZE
+        seen, pairs, words, streaks = set(), {}, [], []
+        while not want <= seen:
+            if not int(self.dut.irq.value):
+                try:
+                    await with_timeout(RisingEdge(self.dut.irq), 2_000 * w * h, "ns")
+                except SimTimeoutError:
+                    state = {n: await self.cpu.read1(n) for n in ("IRQ_PENDING", "COLOUR_FRAMES", "MATCH_FRAME",
+                                                                  "HARRIS_FRAMES", "FRAMES_IN")}
+                    raise AssertionError(f"frame {k}: waiting for {want - seen}, no interrupt; {state}") from None
+            pending = await self.cpu.read1("IRQ_PENDING")
+            await self.cpu.write("IRQ_PENDING", pending)
+            if pending & 0b100 and not errors:
+                errors = {n: await self.cpu.read1(n) for n in ERRORS}
+                raise AssertionError(f"frame {k}: error interrupt: {errors}")
+            words += await self.drain("MATCH")
+            streaks += await self.drain("STREAK")
+            if pending & 1:
+                pairs[await self.cpu.read1("MATCH_FRAME")] = words
+                words = []
+                seen.add("MATCHES")
+            # A frame cut short by the camera completes only when the next one starts: the frame a
+            # STREAKS cause is about is the COLOUR_FRAMES-th, and its records are the last COLOUR_COUNT.
+            if pending & 2 and await self.cpu.read1("COLOUR_FRAMES") == k + 1:
+                count = await self.cpu.read1("COLOUR_COUNT")
+                streaks = streaks[len(streaks) - count:]
+                seen.add("STREAKS")
+        return pairs, streaks
+
+    async def drain(self, fifo):
+        level = await self.cpu.read1(f"{fifo}_LEVEL")
+        return await self.cpu.read(f"{fifo}_DATA", level) if level else []
+
+    async def flush(self):
+        """Let the sensor finish, then clear every interrupt and empty both FIFOs, discarding them;
+        returns the interrupt causes that were pending."""
+        from cocotb.triggers import Timer
+
+        await Timer(PAIR_NS, "ns")
+        pending = await self.cpu.read1("IRQ_PENDING")
+        await self.cpu.write("IRQ_PENDING", pending)
+        while await self.drain("MATCH") or await self.drain("STREAK"):
+            pass
+        return pending
+
+
+#: Time the correlator needs for the matches of one pair of the test scene, with margin.
+PAIR_NS = 3_000_000
+
+
+async def _run(dut):
     from heliovision.hdl.model.camera import camera_signals
     from heliovision.hdl.sim.payload import unpack
     from heliovision.hdl.ssd_group import MatchLayout
@@ -61,18 +194,13 @@ async def _run(dut):
     from tb.scoreboard import compare_records, compare_values
 
     cfg = config()
-    frames = scene(cfg["frames"], cfg["seed"])
+    steps = scenario(cfg["scenario"])
+    frames = scene(len(steps), cfg["seed"])
     words, table, enable = class_words(CLASSES)
-    expected = model.run(frames, model.Config(cfg["threshold"], table, enable))
-    for name in ("frame_valid", "line_valid", "rgb"):
-        getattr(dut, name).value = 0
-    Clock(dut.clk, 10, unit="ns").start()
-    Clock(dut.cam_clk, cfg["cam_ns"], unit="ns").start()
-    cpu = Processor(dut, cfg["seed"])
-    dut.rst.value = dut.cam_rst.value = 1
-    await ClockCycles(dut.clk, 4)
-    dut.rst.value = dut.cam_rst.value = 0
-    await ClockCycles(dut.clk, 2)
+    expected = expected_results(frames, steps, cfg["threshold"], table, enable)
+    tb = SensorTB(dut, cfg)
+    cpu = tb.cpu
+    await tb.reset()
 
     compare_values("ID", regs.SENSOR_ID, await cpu.read1("ID"))
     compare_values("VERSION", regs.VERSION, await cpu.read1("VERSION"))
@@ -81,69 +209,77 @@ async def _run(dut):
     for name, value in words.items():
         await cpu.write(name, value)
     await cpu.write("CLASS_ENABLE", enable)
-    await cpu.write("IRQ_ENABLE", 0b111)
+    await cpu.write("IRQ_ENABLE", 0b11011)                    # errors are read from the counters
     await cpu.write("ID", 0)                                  # read-only: ignored and counted
     unmapped = await cpu._ops([(0xFC, None), (0xFC, 5)])      # unmapped: answered, counted
     compare_values("unmapped read", 0, unmapped[0])
     compare_values("THRESHOLD read back", cfg["threshold"], await cpu.read1("THRESHOLD"))
 
     w, h = SIZE
-    # Eight lines of vertical blanking: the frame gate waits there for Harris to finish a frame.
-    fv, lv, rgb = zip(*(camera_signals([f], h_blank=4, v_blank=8) for f in frames))
-    got_matches, got_streaks = [], []
-    for k in range(len(frames)):
-        await camera_frame(dut, fv[k], lv[k], rgb[k])
-        want = {"STREAKS"} | ({"MATCHES"} if k else set())
-        seen, matches, streaks = set(), [], []
-        while not want <= seen:
-            if not int(dut.irq.value):
-                await with_timeout(RisingEdge(dut.irq), 400 * w * h * (1 + cfg["frames"]), "ns")
-            pending = await cpu.read1("IRQ_PENDING")
-            await cpu.write("IRQ_PENDING", pending)
-            if pending & 0b100:
-                errors = {n: await cpu.read1(n) for n in ERRORS}
-                raise AssertionError(f"frame {k}: error interrupt: {errors}")
-            seen |= {name for bit, name in ((0, "MATCHES"), (1, "STREAKS")) if pending >> bit & 1}
-            level = await cpu.read1("MATCH_LEVEL")
-            if level:
-                matches += await cpu.read("MATCH_DATA", level)
-            level = await cpu.read1("STREAK_LEVEL")
-            if level:
-                streaks += await cpu.read("STREAK_DATA", level)
-        got_matches.append(matches)
-        got_streaks.append(streaks)
+    rng = np.random.default_rng(cfg["seed"])
+    fault_counts = {"short": 0, "long_line": 0}
+    for k, (step, check) in enumerate(zip(steps, checked(steps))):
+        rows = list(frames[k])
+        if step["fault"] == "short":
+            rows = rows[:-5]
+        elif step["fault"] == "long_line":
+            rows[10] = np.concatenate([rows[10], rows[10][:7]])
+        if step["fault"]:
+            fault_counts[step["fault"]] += 1
+        # Varying blanking, eight lines at least: the frame gate waits there for Harris to finish.
+        fv, lv, rgb = camera_signals([rows], h_blank=4, v_blank=8 + int(rng.integers(0, 4)))
+        if k and not steps[k - 1]["serve"] and step["serve"]:
+            pending = await tb.flush()                        # the processor reads again
+            assert pending & 0b100, f"frame {k}: the lost records raised no error cause"
+        change = step["threshold"]
+        camera = cocotb.start_soon(tb.camera(fv, lv, rgb, halfway=(lambda v=change: cpu.write("THRESHOLD", v))
+                                             if change else None))
+        if not step["serve"] or step["fault"]:
+            await camera
+            if step["fault"]:
+                assert await tb.flush() & 0b100, f"frame {k}: the {step['fault']} fault raised no error cause"
+            else:
+                from cocotb.triggers import Timer
 
-    fields = ["x", "y", "x2", "y2", "ssd", "second"]
-    for k, exp in enumerate(expected):
-        compare_records(f"matches of pair ({k - 1}, {k})", exp.matches,
-                        unpack(MatchLayout(), _match_ints(got_matches[k])), fields)
-        compare_records(f"streaks of frame {k}", exp.streaks, _streak_records(got_streaks[k]),
+                await Timer(PAIR_NS, "ns")
+            continue
+        # The processor serves while the frame arrives: the FIFOs are smaller than a frame's records.
+        want = {"STREAKS"} | ({"MATCHES"} if check["pair"] else set())
+        pairs, streaks = await tb.serve(k, want, errors=cfg["scenario"] == "faults")
+        await camera
+        compare_records(f"streaks of frame {k}", expected[k].streaks, _streak_records(streaks),
                         ["class", "row", "first", "last"])
-        assert k == 0 or len(exp.matches) > 0, "a pair without matches tests nothing"
-    n = len(frames)
-    status = {"CAM_FRAMES": n, "CAM_LOST": 0, "CAM_BAD_LINES": 0, "CAM_BAD_FRAMES": 0, "HARRIS_FRAMES": n,
-              "STORE_STORED": n, "STORE_SKIPPED": 0, "MATCH_MATCHED": sum(len(e.matches) for e in expected),
-              "MATCH_SKIPPED": sum(e.skipped for e in expected), "MATCH_STALE": 0, "COLOUR_FRAMES": n,
-              "MATCH_LOST": 0, "STREAK_LOST": 0, "FRAMES_IN": n, "BUS_UNMAPPED": 2, "BUS_RO_WRITES": 1,
-              "BUS_EMPTY_READS": 0, "HARRIS_FRAME_FEATURES": len(expected[-1].features)}
+        if check["pair"]:
+            assert set(pairs) == {k - 1}, f"frame {k}: matches of pairs {sorted(pairs)}, expected ({k - 1}, {k})"
+            compare_records(f"matches of pair ({k - 1}, {k})", expected[k].matches,
+                            unpack(MatchLayout(), _match_ints(pairs[k - 1])), ["x", "y", "x2", "y2", "ssd", "second"])
+            assert len(expected[k].matches) > 0, "a pair without matches tests nothing"
+        elif k:
+            await tb.flush()             # the pair with a faulty or unread frame: discarded
+
+    n = len(steps)
+    status = {"CAM_FRAMES": n, "CAM_LOST": 0, "CAM_BAD_LINES": fault_counts["long_line"],
+              "CAM_BAD_FRAMES": fault_counts["short"], "FRAMES_IN": n, "GATE_TIMEOUTS": 0,
+              "BUS_UNMAPPED": 2, "BUS_RO_WRITES": 1, "BUS_EMPTY_READS": 0, "TAP_LOST": 0,
+              # The reframer gives the cores whole frames: 5 missing lines padded, 7 extra pixels cut.
+              "FRAME_PADDED": 5 * w * fault_counts["short"], "FRAME_CUT": 7 * fault_counts["long_line"],
+              "HARRIS_FRAME_ERRORS": 0, "STORE_FRAME_ERRORS": 0, "COLOUR_FRAME_ERRORS": 0, "RANK_FRAME_ERRORS": 0}
+    if cfg["scenario"] == "frames":
+        status.update({"HARRIS_FRAMES": n, "STORE_STORED": n, "STORE_SKIPPED": 0, "MATCH_STALE": 0,
+                       "MATCH_MATCHED": sum(len(e.matches) for e in expected),
+                       "MATCH_SKIPPED": sum(e.skipped for e in expected), "COLOUR_FRAMES": n,
+                       "MATCH_LOST": 0, "STREAK_LOST": 0, "HARRIS_FRAME_FEATURES": len(expected[-1].features)})
     for name, value in status.items():
         compare_values(name, value, await cpu.read1(name))
+    if cfg["scenario"] == "faults":
+        lost = {name: await cpu.read1(name) for name in ("MATCH_LOST", "STREAK_LOST")}
+        assert all(lost.values()), f"a processor that stopped reading lost nothing: {lost}"
     await cpu.write("COMMAND", 1)                              # clear
-    for name in ("CAM_FRAMES", "HARRIS_FRAMES", "MATCH_MATCHED", "BUS_UNMAPPED"):
+    for name in ("CAM_FRAMES", "HARRIS_FRAMES", "MATCH_MATCHED", "BUS_UNMAPPED", "MATCH_LOST"):
         compare_values(f"{name} after CLEAR", 0, await cpu.read1(name))
 
 
 run_sensor = cocotb.test()(_run)
-
-
-async def camera_frame(dut, fv, lv, rgb):
-    """Drive one frame's camera samples on the camera clock."""
-    from cocotb.triggers import FallingEdge
-
-    words = rgb[:, 0].astype(int) | rgb[:, 1].astype(int) << 8 | rgb[:, 2].astype(int) << 16
-    for f, v, p in zip(fv.tolist(), lv.tolist(), words.tolist()):
-        await FallingEdge(dut.cam_clk)
-        dut.frame_valid.value, dut.line_valid.value, dut.rgb.value = int(f), int(v), p
 
 
 def _match_ints(words):
@@ -164,12 +300,16 @@ def _streak_records(words):
 #: The counters behind the error interrupt (docs/sensor.md).
 ERRORS = ("CAM_LOST", "CAM_BAD_LINES", "CAM_BAD_FRAMES", "HARRIS_FRAME_ERRORS", "HARRIS_OVERFLOW",
           "STORE_FRAME_ERRORS", "MATCH_OVERFLOW", "COLOUR_FRAME_ERRORS", "COLOUR_OVERFLOW", "MATCH_LOST",
-          "STREAK_LOST")
+          "STREAK_LOST", "TAP_LOST", "RANK_FRAME_ERRORS", "FRAME_PADDED", "FRAME_CUT")
 PARAMS = {"width": SIZE[0], "height": SIZE[1]}
+#: FIFOs smaller than one pair's matches and one frame's streaks of the test scene: the processor
+#: keeps them whole by serving MATCH_HALF and STREAK_HALF, and loses records when it stops reading.
+SMALL_FIFOS = {**PARAMS, "match_fifo": 64, "streak_fifo": 16}
+FAULTS_SEED, FAULTS_THRESHOLD = 64, 20
 
 
-def _sim(sim, **cfg):
-    runner.run(sim, "sensor_system", "heliovision.hdl.sim.harness:SensorSystem", PARAMS, "tb.test_sensor",
+def _sim(sim, params, **cfg):
+    runner.run(sim, "sensor_system", "heliovision.hdl.sim.harness:SensorSystem", params, "tb.test_sensor",
                env=cfg, extra_sources=[ZBT_SRAM])
 
 
@@ -177,7 +317,15 @@ def _sim(sim, **cfg):
 def test_sensor_frames_through_the_bus(sim, cam_ns):
     """Four frames of a moving texture with a red and a cyan dot, camera at 25 MHz (and 40 MHz in
     `make sim`): about 150 k cycles; each build of the whole sensor takes minutes."""
-    _sim(sim, frames=4, seed=61, threshold=30, cam_ns=cam_ns)
+    _sim(sim, PARAMS, scenario="frames", frames=4, seed=61, threshold=30, cam_ns=cam_ns)
+
+
+def test_sensor_bad_input(sim):
+    """Fourteen frames, camera at 40 MHz: a processor that stops reading for two frames (both FIFOs
+    overflow, counted; the camera never stalls; the next pair is right once it reads again); a short
+    frame and a long line (counted; the frames after them right); THRESHOLD written in mid-frame
+    (the frame in progress keeps the old one)."""
+    _sim(sim, SMALL_FIFOS, scenario="faults", seed=FAULTS_SEED, threshold=FAULTS_THRESHOLD, cam_ns=25)
 
 
 def test_model_scene_has_dots_and_features():
@@ -186,3 +334,16 @@ def test_model_scene_has_dots_and_features():
     out = model.run(frames, model.Config(30, table, enable))
     assert all(set(f.streaks["class"].tolist()) == {0, 1} for f in out)
     assert all(len(f.matches) > 0 for f in out[1:]) and all(0 < len(f.features) < 40 for f in out)
+
+
+def test_mid_frame_threshold_changes_the_result():
+    """The scenario's mid-frame THRESHOLD write must matter, or the test could not tell when it
+    takes effect."""
+    steps = scenario("faults")
+    frames = scene(len(steps), FAULTS_SEED)
+    _, table, enable = class_words(CLASSES)
+    k = next(j for j, s in enumerate(steps) if s["threshold"])
+    late = expected_results(frames, steps, FAULTS_THRESHOLD, table, enable)
+    early = model.run(frames, [model.Config(FAULTS_THRESHOLD if j < k else steps[k]["threshold"], table, enable)
+                               for j in range(len(steps))])
+    assert len(late[k + 1].matches) != len(early[k + 1].matches)

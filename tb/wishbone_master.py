@@ -7,7 +7,7 @@ protocol, with random idle cycles before each access and a timeout on ``ack``.
 """
 
 import numpy as np
-from cocotb.triggers import RisingEdge
+from cocotb.triggers import Lock, RisingEdge
 
 from heliovision.hdl import regs
 
@@ -33,10 +33,15 @@ class Processor:
                                                                "dat_r", "ack")}
         for s in ("cyc", "stb", "we", "adr", "sel", "dat_w"):
             self.pins[s].value = 0
+        self.lock = Lock()                  # one access at a time, from however many coroutines
 
     async def access(self, adr, data=None, sel=0xF):
         """One classic cycle: a write of ``data`` (with byte selects ``sel``) or a read; returns the
         read data (0 for a write). Raises ``AssertionError`` when no ``ack`` comes."""
+        async with self.lock:
+            return await self._access(adr, data, sel)
+
+    async def _access(self, adr, data, sel):
         p = self.pins
         for _ in range(int(self.rng.integers(0, 4))):
             await RisingEdge(self.clk)
