@@ -144,3 +144,13 @@ def test_sensor_freerun_half_full_interrupt_keeps_a_small_fifo_whole(sim, half):
             compare_records(f"matches of pair ({w.k - 1}, {w.k})", w.matches, g.matches, MATCH_FIELDS)
     else:
         assert lost > 0
+
+
+def test_sensor_freerun_unknown_tap_code_is_off(sim):
+    """TAP.SOURCE codes above the last image select nothing: the tap port stays silent."""
+    from heliovision.sw.backend import run_rtl
+
+    frames = scene(2, 71)
+    writes = [(n, 7 if n == "TAP" else v) for n, v in sensor.writes(sensor.Config(30, CLASSES), "gray")]
+    cap = run_rtl(sim, "sensor", frames, writes, groups=1, frame_cycles=PERIOD)
+    assert len(cap.records["tap"]["sof"]) == 0

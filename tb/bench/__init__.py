@@ -12,6 +12,7 @@ GROUPS = [
     "colour",
     "harris",
     "matcher",
+    "sensor",
     "sram",
     "sim",
     "ransac",
