@@ -6,11 +6,15 @@ SIM    ?= all
 WAVES  ?= 0
 BENCH  ?=
 JOBS   ?= 2
+CORES  ?=
+
+# make pnr's options (tb/pnr.py reads them from the environment)
+export PNR_SEEDS PNR_ALLOW_FAIL PNR_FORCE
 
 export HV_SIM := $(SIM)
 export HV_WAVES := $(WAVES)
 
-.PHONY: venv test sim verilog lint bench synth clean demo
+.PHONY: venv test sim verilog lint bench synth pnr clean demo
 
 $(VENV)/.installed: pyproject.toml
 	test -x $(VPY) || $(PYTHON) -m venv $(VENV)
@@ -22,6 +26,10 @@ venv: $(VENV)/.installed
 
 $(VENV)/.synth: $(VENV)/.installed
 	$(VPY) -m pip install -q -e '.[test,synth]'
+	touch $@
+
+$(VENV)/.pnr: $(VENV)/.synth
+	$(VPY) -m pip install -q -e '.[test,synth,pnr]'
 	touch $@
 
 ## make test: the whole suite (golden models, software, cocotb on SIM=all|icarus|verilator),
@@ -47,12 +55,19 @@ lint: verilog
 	$(VENV)/bin/ruff check hdl sw tb
 
 ## make bench [BENCH=group]: measured figures, also in build/bench/results.json
-bench: $(VENV)/.synth
+bench: $(VENV)/.pnr
 	$(VPY) -m tb.bench $(BENCH)
 
-## make synth [CORES="a b"]: Yosys synth_xilinx -family xc4v cell counts per core (build/synth/)
+## make synth [CORES="a b"]: Yosys synth_xilinx -family xc4v cell counts per core and the sensor against
+## the XC4VFX60 (build/synth/); a core Yosys fails on fails the target with the end of its log
 synth: $(VENV)/.synth
 	$(VPY) -m tb.synth $(CORES)
+
+## make pnr [CORES="a b"] [PNR_SEEDS="1 2 3"] [PNR_ALLOW_FAIL=1] [PNR_FORCE=1]: Yosys synth_ecp5 and
+## nextpnr-ecp5 at 100 MHz (constraints/heliovision.sdc): fmax, cells, worst path (build/pnr/results.json);
+## fails when a core misses 100 MHz
+pnr: $(VENV)/.pnr
+	$(VPY) -m tb.pnr $(CORES)
 
 clean:
 	rm -rf build

@@ -19,4 +19,5 @@ GROUPS = [
     "components",
     "kalman",
     "pipeline",
+    "pnr",
 ]
