@@ -66,6 +66,8 @@ class ImageTap(wiring.Component):
             for k in range(len(SOURCES)):
                 with m.Case(k + 1):
                     m.d.comb += chosen.eq(self.sources[k])
+            with m.Default():                           # off
+                m.d.comb += chosen.eq(0)
         starts = chosen.valid & chosen.pixel.sof
         beat = chosen.valid & (in_frame | starts)
         with m.If(starts):
