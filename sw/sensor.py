@@ -138,7 +138,8 @@ CLOCK_HZ = 100_000_000
 
 
 def run(frames, config=None, backend="model", groups=4, lanes=4, tap=None, fps=30.0, **params):
-    """The sensor on ``frames`` (a sequence of equal-size RGB arrays): a :class:`Run`.
+    """The sensor on ``frames`` (a sequence of equal-size RGB arrays): a :class:`Run`; frames that
+    are not uint8 ``(H, W, 3)`` of one shape, an unknown backend or tap image raise ``ValueError``.
 
     Parameters
     ----------
@@ -158,9 +159,19 @@ def run(frames, config=None, backend="model", groups=4, lanes=4, tap=None, fps=3
         Further :class:`heliovision.hdl.sim.harness.SensorRun` parameters (FIFO depths).
     """
     from heliovision.hdl.regs import TAP_SOURCES
+    from heliovision.sw.backend import BACKENDS
 
     config = config or Config()
-    frames = [np.asarray(f, np.uint8) for f in frames]
+    frames = [np.asarray(f) for f in frames]
+    if not frames:
+        raise ValueError("no frames")
+    bad = [k for k, f in enumerate(frames) if f.dtype != np.uint8 or f.ndim != 3 or f.shape[2] != 3
+           or f.shape != frames[0].shape]
+    if bad:
+        raise ValueError(f"frame {bad[0]}: {frames[bad[0]].dtype} {frames[bad[0]].shape}; frames must be uint8 "
+                         f"(H, W, 3), all of the first frame's shape {frames[0].shape}")
+    if backend not in BACKENDS:
+        raise ValueError(f"backend {backend!r}: one of {', '.join(BACKENDS)}")
     if tap is not None and tap not in TAP_SOURCES:
         raise ValueError(f"tap {tap!r}: one of {', '.join(TAP_SOURCES)}")
     if backend == "model":

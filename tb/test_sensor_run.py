@@ -169,3 +169,14 @@ def test_sensor_freerun_vga(sim):
     got = sensor.run(frames, cfg, sim, groups=4, lanes=4, fps=30)
     _check(got, want, "VGA ")
     assert all(len(f.matches) > 1000 for f in got.frames[1:])
+
+
+@pytest.mark.parametrize("frames, message", [
+    ([], "no frames"),
+    ([np.zeros((40, 70, 3), np.uint8), np.zeros((40, 71, 3), np.uint8)], "frame 1"),
+    ([np.zeros((40, 70), np.uint8)], "frame 0"),
+    ([np.zeros((40, 70, 3), np.float32)], "frame 0"),
+])
+def test_sensor_api_refuses_bad_frames(frames, message):
+    with pytest.raises(ValueError, match=message):
+        sensor.run(frames)
