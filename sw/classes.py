@@ -46,14 +46,9 @@ def read_classes(path):
     """
     from heliovision.hdl.model.colour_class import threshold_table
     from heliovision.sw.cli import CommandError
+    from heliovision.sw.files import read_bounded
 
-    try:
-        with open(path, "rb") as f:
-            raw = f.read(MAX_CLASSES_BYTES + 1)
-    except OSError as exc:
-        raise CommandError(f"cannot read classes file {path}: {exc.strerror or exc}") from None
-    if len(raw) > MAX_CLASSES_BYTES:
-        raise CommandError(f"classes file {path} is larger than {MAX_CLASSES_BYTES >> 20} MiB")
+    raw = read_bounded(path, MAX_CLASSES_BYTES, "classes file")
     try:
         doc = json.loads(raw.decode("utf-8-sig"), object_pairs_hook=_no_duplicates,
                          parse_constant=lambda c: c)     # NaN / Infinity stay strings: refused below

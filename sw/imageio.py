@@ -331,13 +331,9 @@ def load(path, check_size=None):
     """
     import cv2
 
-    try:
-        with open(path, "rb") as f:
-            data = f.read(MAX_FILE_BYTES + 1)
-    except OSError as exc:
-        raise _error(f"cannot read image {path}: {exc.strerror or exc}") from None
-    if len(data) > MAX_FILE_BYTES:
-        raise _error(f"image {path} is larger than {MAX_FILE_BYTES >> 20} MiB")
+    from heliovision.sw.files import read_bounded
+
+    data = read_bounded(path, MAX_FILE_BYTES, "image")
     try:
         fmt, w, h, orientation = read_header(data)
     except ValueError as exc:
