@@ -355,7 +355,7 @@ class FreeRun:
 
     def __init__(self, sim, core, spec, params, events=None, until=(), extra_sources=(), waves=False):
         self.sim = simulators.get(sim)
-        self.core, self.spec, self.params = core, spec, params
+        self.core = core
         self.events, self.until, self.waves = dict(events or {}), tuple(until), waves
         self.extra_sources = [pathlib.Path(p) for p in extra_sources]
         self.progress = Progress(f"{core} on {self.sim.name}")
