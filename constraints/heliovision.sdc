@@ -11,4 +11,4 @@ create_clock -period 10.0 -name clk [get_ports clk]
 create_clock -period 10.0 -name cam_clk [get_ports cam_clk]
 
 # clk and cam_clk are unrelated: nextpnr analyses no path between two clocks (it reports them apart),
-# which is what a vendor flow's asynchronous clock groups say (constraints/heliovision.xdc).
+# the vendor flow bounds those crossings instead (constraints/heliovision.ucf).

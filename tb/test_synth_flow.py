@@ -6,6 +6,7 @@ or missing tool, and the command lines' answers to bad input.
 """
 
 import pathlib
+import re
 import sys
 
 import pytest
@@ -184,3 +185,13 @@ def test_constraints_per_core():
     sensor = "module sensor(wb__cyc, cam_clk, cam_rst, clk, rst);\n"
     assert pnr.sdc_clocks(pnr.constraints_for(core, "harris", text)) == {"clk": 10.0}
     assert pnr.sdc_clocks(pnr.constraints_for(sensor, "sensor", text)) == {"clk": 10.0, "cam_clk": 10.0}
+
+
+def test_vendor_constraints_agree_with_the_open_flow():
+    """The UCF (not run here: no ISE) gives each clock the period the SDC gives it."""
+    ucf = (ROOT / "constraints/heliovision.ucf").read_text()
+    nets = dict(re.findall(r'NET "(\w+)" TNM_NET = "(\w+)"', ucf))
+    periods = {tnm: float(p) for tnm, p in re.findall(r'PERIOD "(\w+)" ([\d.]+) ns', ucf)}
+    sdc = pnr.sdc_clocks((ROOT / "constraints/heliovision.sdc").read_text())
+    assert {net: periods[tnm] for net, tnm in nets.items()} == sdc
+    assert len(re.findall(r"^TIMESPEC .* DATAPATHONLY;", ucf, re.M)) == 2     # both crossings bounded
