@@ -101,10 +101,24 @@ class HarrisResponse(wiring.Component):
                      defined=s2.defined, sof=s2.sof, eol=s2.eol)
         r = Signal(signed(32))
         m.d.comb += r.eq(s3.det - _signed(s3.t2 >> spec.K_SHIFT))
-        scaled = r >> spec.RESP_SHIFT
-        strength = Mux(r < 0, 0, Mux(scaled > spec.STRENGTH_MAX, spec.STRENGTH_MAX, scaled))
-        p.output(data=Mux(s3.defined, strength, 0), sof=s3.sof, eol=s3.eol)
+        # The code's leading-one search and shift get a stage of their own, after the subtraction.
+        s4 = p.stage(r=r, defined=s3.defined, sof=s3.sof, eol=s3.eol)
+        p.output(data=Mux(s4.defined, strength_code(m, s4.r), 0), sof=s4.sof, eol=s4.eol)
         return m
+
+
+def strength_code(m, r):
+    """The 13-bit strength code of a signed response ``r`` (``docs/harris.md``; model
+    ``strength_code``): 0 for R ≤ 0, R below 2^9, else exponent ``n − 8`` and the 8 bits after the
+    leading one at bit ``n − 1``."""
+    code = Signal(spec.STRENGTH_BITS)
+    lead = spec.MANTISSA_BITS + 1
+    with m.If(r > 0):
+        m.d.comb += code.eq(r[:lead])
+    for n in range(lead + 1, len(r)):               # the highest set bit's statement is the last to apply
+        with m.If((r > 0) & r[n - 1]):
+            m.d.comb += code.eq(Cat(r[n - lead:n - 1], Const(n - spec.MANTISSA_BITS, spec.STRENGTH_BITS - 8)))
+    return code
 
 
 class HarrisSuppress(wiring.Component):

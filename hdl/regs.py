@@ -15,6 +15,7 @@ Every register is 32 bits at a byte offset on the Wishbone bus (word-aligned). K
 import dataclasses
 
 from heliovision.hdl.model.colour_class import MAX_CLASSES
+from heliovision.hdl.model.harris import DEFAULT_THRESHOLD
 from heliovision.hdl.model.matcher import NEIGHBOURS, SSD_BITS
 
 #: Image-tap sources in TAP.SOURCE order (code k + 1; 0 is off): the images of the paper's Fig. 2 the
@@ -97,8 +98,9 @@ def _registers():
         Register("COMMAND", 0x00C, "w1p", "commands", (
             Field("CLEAR", 0, 1, "write 1: every status counter and overflow flag restarts from 0"),
         )),
-        Register("THRESHOLD", 0x010, "rw", "Harris minimum strength, 0..8191 (next frame)",
-                 (Field("STRENGTH", 0, 13, "features below it are not reported"),), init=1),
+        Register("THRESHOLD", 0x010, "rw", "Harris minimum strength code, 0..8191 (docs/harris.md; reset: "
+                 "R >= 1,024) (next frame)",
+                 (Field("STRENGTH", 0, 13, "features below it are not reported"),), init=DEFAULT_THRESHOLD),
         Register("TAP", 0x014, "rw", "image tap: the internal image sent on the tap port (from the next whole "
                  "frame of that image)",
                  (Field("SOURCE", 0, 3, "0 off, " + ", ".join(f"{k + 1} {n}" for k, n in enumerate(TAP_SOURCES))

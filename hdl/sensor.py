@@ -124,8 +124,8 @@ class VisionSensor(wiring.Component):
         """Admit whole frames: a ``sof`` waits until the cores have finished every earlier frame, then
         the configuration is latched and the frame is admitted (ENABLE set) or discarded."""
         out = pixel_stream(RGBLayout()).create()
-        self._active = {"threshold": Signal(13, init=1), "classes": Signal(MAX_CLASSES * 48),
-                        "enable": Signal(MAX_CLASSES)}
+        self._active = {"threshold": Signal(13, init=regs.BY_NAME["THRESHOLD"].init),
+                        "classes": Signal(MAX_CLASSES * 48), "enable": Signal(MAX_CLASSES)}
         admit = Signal()
         entered, discarded = Signal(32), Signal(32)
         self._done_frames = {"harris": Signal(32), "colour": Signal(32)}

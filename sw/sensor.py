@@ -4,7 +4,7 @@ This is the API the drift and target software builds on::
 
     from heliovision.sw import sensor
     frames = sensor.read_frames(["flight.mp4"])          # or image files, a directory, a glob
-    for result in sensor.run(frames, sensor.Config(threshold=1)).frames:
+    for result in sensor.run(frames, sensor.Config()).frames:
         result.matches, result.streaks, result.counters
 
 ``backend="model"`` runs the golden model (``heliovision.hdl.model.sensor``); ``"icarus"`` and
@@ -18,6 +18,7 @@ import os
 import numpy as np
 
 from heliovision.hdl.model import sensor as model
+from heliovision.hdl.model.harris import DEFAULT_THRESHOLD
 
 #: Video containers handed to OpenCV's ``VideoCapture``; anything else is read as an image.
 VIDEO_SUFFIXES = (".avi", ".mp4", ".mov", ".mkv", ".webm", ".m4v", ".mpg", ".mpeg")
@@ -31,7 +32,7 @@ class Config:
     dicts as in a classes file, ``docs/cli.md``) or as a threshold ``table`` and ``enable`` mask
     (:func:`heliovision.sw.classes.read_classes`); neither: the paper's red and cyan."""
 
-    threshold: int = 1
+    threshold: int = DEFAULT_THRESHOLD
     classes: list = None
     table: np.ndarray = None
     enable: int = None
@@ -145,7 +146,8 @@ def run(frames, config=None, backend="model", groups=4, lanes=4, tap=None, fps=3
     ----------
     frames : sequence of numpy.ndarray
         ``(H, W, 3)`` uint8 frames, all of one size.
-    config : Config
+    config : Config, or a list of one per frame (model only: the configuration each frame is
+        admitted with, as a processor that changes it between frames sets it)
     backend : {"model", "icarus", "verilator"}
     groups, lanes : int
         Correlator organisation of the RTL (the model's results do not depend on it).
@@ -174,6 +176,12 @@ def run(frames, config=None, backend="model", groups=4, lanes=4, tap=None, fps=3
         raise ValueError(f"backend {backend!r}: one of {', '.join(BACKENDS)}")
     if tap is not None and tap not in TAP_SOURCES:
         raise ValueError(f"tap {tap!r}: one of {', '.join(TAP_SOURCES)}")
+    if isinstance(config, (list, tuple)):
+        if backend != "model" or len(config) != len(frames):
+            raise ValueError("one configuration per frame needs the model backend and one per frame")
+        cfgs = [c.model_config() for c in config]
+        return Run(model.run(frames, cfgs), backend, [model.tap_image(f, c, tap) for f, c in zip(frames, cfgs)]
+                   if tap else [])
     if backend == "model":
         cfg = config.model_config()
         return Run(model.run(frames, cfg), backend, [model.tap_image(f, cfg, tap) for f in frames] if tap else [])

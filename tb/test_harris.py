@@ -137,7 +137,7 @@ async def _run(dut):
 run_harris = cocotb.test()(_run)
 
 
-def _sim(sim, size, nms=True, fifo_depth=4096, threshold=1, **cfg):
+def _sim(sim, size, nms=True, fifo_depth=4096, threshold=model.DEFAULT_THRESHOLD, **cfg):
     params = {"width": size[0], "height": size[1], "nms": nms, "fifo_depth": fifo_depth}
     runner.run(sim, "harris", "heliovision.hdl.harris:Harris", params, "tb.test_harris",
                env={"size": size, "nms": nms, "threshold": threshold, **cfg})
@@ -178,7 +178,7 @@ def test_rtl_smallest_and_largest_sizes(sim, size):
     _sim(sim, size, kinds=["noise", "texture"], pattern="light", seed=25)
 
 
-def _check_capture(cap, frames, stream=None, threshold=1, nms=True):
+def _check_capture(cap, frames, stream=None, threshold=model.DEFAULT_THRESHOLD, nms=True):
     """Compare a free-running capture (hdl/sim/capture.py) with the model, frame by frame."""
     h, w = frames[0].shape
     data, sof, eol = stream if stream is not None else capture.transfers(frames)
@@ -312,3 +312,30 @@ def test_freerun_vga_paper_mode_frame_features_does_not_wrap(sim):
     compare_records("harris features", exp, capture.harris_features(cap)[0], ["x", "y", "strength"])
     compare_values("frame_features", len(exp), cap.counters["frame_features"])
     compare_values("overflow", 0, cap.counters["overflow"])
+
+
+def test_strength_code_covers_the_whole_response_range():
+    """The strength code (docs/harris.md) is monotonic, exact below 512, and never saturates: every
+    response of the datapath (below 2^31) has its own code, and an old linear threshold t < 512
+    (R >> 10) selects exactly as the code of R = 1,024·t."""
+    high = np.unique(np.geomspace(1 << 16, (1 << 31) - 1, 200_000).astype(np.int64))
+    r = np.concatenate([np.arange(0, 1 << 16), high])
+    code = model.strength_code(r)
+    assert (np.diff(code) >= 0).all() and code.max() < 1 << model.STRENGTH_BITS
+    np.testing.assert_array_equal(code[:512], np.arange(512))
+    assert (model.strength_code(model.response_floor(code)) == code).all() and (model.response_floor(code) <= r).all()
+    assert model.strength_code(-5) == 0
+    for t in (1, 5, 30, 100, 511):
+        np.testing.assert_array_equal(code >= model.strength_code(t << 10), r >= t << 10)
+    assert model.DEFAULT_THRESHOLD == model.strength_code(1 << 10)
+
+
+def test_soft_frames_keep_features_below_the_old_lowest_threshold():
+    """A blurred, low-contrast frame where the linear strength saw nothing above its lowest threshold
+    (R ≥ 1,024) still has corners for a lower code."""
+    import cv2
+
+    soft = cv2.GaussianBlur(images.make("texture", 120, 160, 4), (0, 0), 2.5) // 4 + 100
+    r = model.response_floor(model.response(soft)[0])
+    assert len(model.features(soft)) < 5 and r.max() < 1 << 12
+    assert len(model.features(soft, threshold=1)) > 20

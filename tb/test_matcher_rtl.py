@@ -45,7 +45,7 @@ def scenario(cfg):
             corners = [[0, 0], [w - 1, 0], [0, h - 1], [w - 1, h - 1], [4, 4], [w - 4, h - 4], [3, 4]]
             feats.append(np.concatenate([corners, xy]))
         else:
-            f = harris.features(frame, cfg.get("threshold", 1))
+            f = harris.features(frame, cfg.get("threshold", harris.DEFAULT_THRESHOLD))
             strongest = np.argsort(-f["strength"].astype(int), kind="stable")
             keep = np.sort(strongest[:cfg.get("max_features", len(f))])
             feats.append(np.stack([f["x"][keep], f["y"][keep]], -1).astype(np.int64))
@@ -165,6 +165,7 @@ def _sim(sim, size, groups=1, lanes=4, buffer_depth=8192, **cfg):
 # width is not a multiple of 4, with 4 lanes × 1 group, 8 × 2 with a 16-entry buffer and 16 × 2;
 # 1021 × 33 with 16 × 2. Free-running: 70 × 40 with 16 × 2, and VGA with 16 × 4.
 SMALL = [70, 40]
+THRESHOLD_100K = int(harris.strength_code(100 << 10))
 
 
 @pytest.mark.parametrize("lanes,groups,depth,pattern,latency", [
@@ -279,9 +280,10 @@ def test_cli_match_model(tmp_path, capsys):
 
 def test_cli_match_rtl_equals_model(sim, tmp_path, capsys):
     _, a, b = _frame_files(tmp_path)
-    _, ref, _ = _match_cli(capsys, a, b, "--threshold", 100)     # 24 of the 109 features: faster
+    # 24 of the 109 features (responses of 102,400 and more): faster
+    _, ref, _ = _match_cli(capsys, a, b, "--threshold", THRESHOLD_100K)
     # The configuration of test_rtl_textured_pairs[16-2]: one build for both.
-    code, out, err = _match_cli(capsys, a, b, "--threshold", 100, "--backend", sim, "--groups", 2,
+    code, out, err = _match_cli(capsys, a, b, "--threshold", THRESHOLD_100K, "--backend", sim, "--groups", 2,
                                 "--lanes", 16)
     assert code == 0, err
     assert out["backend"] == sim and out["pairs"] == ref["pairs"] and out["count"] > 0

@@ -12,6 +12,7 @@ import pytest
 from heliovision.hdl import regs
 from heliovision.hdl.model import sensor as model
 from heliovision.hdl.model.colour_class import threshold_table
+from heliovision.hdl.model.harris import strength_code
 from heliovision.hdl.sim import ZBT_SRAM
 from tb import images, runner
 from tb.wishbone_master import Processor
@@ -20,6 +21,8 @@ SIZE = [70, 40]
 CLASSES = [{"name": "red", "h": [235, 15], "s": [110, 255], "v": [60, 255]},
            {"name": "cyan", "h": [115, 142], "s": [110, 255], "v": [60, 255]}]
 DOTS = [((230, 30, 30), 1), ((30, 200, 220), -1)]
+#: The scene's Harris threshold: responses of 30,720 and more (the strength code of docs/harris.md).
+THRESHOLD = int(strength_code(30 << 10))
 
 
 def scene(n, seed, shift=(2, 1)):
@@ -66,7 +69,7 @@ def scenario(name):
         for k in (2, 3):                              # the processor stops reading for two frames
             steps[k]["serve"] = False
         steps[6]["fault"], steps[9]["fault"] = "short", "long_line"
-        steps[11]["threshold"] = FAULTS_THRESHOLD // 2
+        steps[11]["threshold"] = int(strength_code(10 << 10))
         return steps
     if name.startswith("fault:"):                     # one camera fault in frame 2 of 5
         steps = [dict(CLEAN) for _ in range(5)]
@@ -305,7 +308,7 @@ PARAMS = {"width": SIZE[0], "height": SIZE[1]}
 #: FIFOs smaller than one pair's matches and one frame's streaks of the test scene: the processor
 #: keeps them whole by serving MATCH_HALF and STREAK_HALF, and loses records when it stops reading.
 SMALL_FIFOS = {**PARAMS, "match_fifo": 64, "streak_fifo": 16}
-FAULTS_SEED, FAULTS_THRESHOLD = 64, 20
+FAULTS_SEED, FAULTS_THRESHOLD = 64, int(strength_code(20 << 10))
 
 
 def _sim(sim, params, **cfg):
@@ -317,7 +320,7 @@ def _sim(sim, params, **cfg):
 def test_sensor_frames_through_the_bus(sim, cam_ns):
     """Four frames of a moving texture with a red and a cyan dot, camera at 25 MHz (and 40 MHz in
     `make sim`): about 150 k cycles; each build of the whole sensor takes minutes."""
-    _sim(sim, PARAMS, scenario="frames", frames=4, seed=61, threshold=30, cam_ns=cam_ns)
+    _sim(sim, PARAMS, scenario="frames", frames=4, seed=61, threshold=THRESHOLD, cam_ns=cam_ns)
 
 
 def test_sensor_bad_input(sim):
@@ -331,7 +334,7 @@ def test_sensor_bad_input(sim):
 def test_model_scene_has_dots_and_features():
     frames = scene(4, 61)
     _, table, enable = class_words(CLASSES)
-    out = model.run(frames, model.Config(30, table, enable))
+    out = model.run(frames, model.Config(THRESHOLD, table, enable))
     assert all(set(f.streaks["class"].tolist()) == {0, 1} for f in out)
     assert all(len(f.matches) > 0 for f in out[1:]) and all(0 < len(f.features) < 40 for f in out)
 

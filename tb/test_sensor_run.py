@@ -11,7 +11,7 @@ from heliovision.hdl.model import sensor as model
 from heliovision.hdl.regs import TAP_SOURCES
 from heliovision.sw import sensor
 from tb.scoreboard import compare_records
-from tb.test_sensor import CLASSES, scene
+from tb.test_sensor import CLASSES, THRESHOLD, scene
 
 #: A frame period (in cycles) long enough for the correlator (one group) to match a pair of the scene.
 PERIOD = 160_000
@@ -29,7 +29,7 @@ def _check(got, want, what=""):
 def test_sensor_freerun_equals_model(sim, tap):
     """Four frames; the tap image, the matches and the streaks equal the model's, bit for bit."""
     frames = scene(4, 71)
-    cfg = sensor.Config(30, CLASSES)
+    cfg = sensor.Config(THRESHOLD, CLASSES)
     want = sensor.run(frames, cfg, tap=tap)
     got = sensor.run(frames, cfg, sim, groups=1, tap=tap, fps=sensor.CLOCK_HZ / PERIOD,
                      pause={"i": 40, "reads": 60, "tap": 30}, seed=5)
@@ -44,7 +44,7 @@ def test_sensor_freerun_skips_pairs_when_frames_outrun_the_correlator(sim):
     """Frames back to back and one correlator group: the frame store skips pairs; each skip is
     counted, the skipped frames carry no matches, and every pair that was matched is right."""
     frames = scene(4, 71)
-    cfg = sensor.Config(30, CLASSES)
+    cfg = sensor.Config(THRESHOLD, CLASSES)
     want = sensor.run(frames, cfg)
     got = sensor.run(frames, cfg, sim, groups=1, fps=0)
     skipped = got.frames[-1].counters["STORE_SKIPPED"]
@@ -60,7 +60,7 @@ def test_sensor_freerun_tap_never_stalls_the_sensor(sim):
     """A tap port that is rarely ready: tap pixels are lost and counted, and the matches and streaks
     are still right; the tap frames that did come out whole are right."""
     frames = scene(4, 71)
-    cfg = sensor.Config(30, CLASSES)
+    cfg = sensor.Config(THRESHOLD, CLASSES)
     want = sensor.run(frames, cfg, tap="gray")
     got = sensor.run(frames, cfg, sim, groups=1, tap="gray", fps=sensor.CLOCK_HZ / PERIOD,
                      pause={"tap": 250}, seed=3)
@@ -85,13 +85,13 @@ def test_sensor_command_model_and_rtl(sim, tmp_path, capsys):
     out.mkdir()
     results = {}
     for backend in ("model", sim):
-        argv = ["sensor", str(tmp_path / "f*.png"), "--threshold", "30", "--backend", backend, "--groups", "1",
-                "--fps", str(sensor.CLOCK_HZ / PERIOD), "--json"]
+        argv = ["sensor", str(tmp_path / "f*.png"), "--threshold", str(THRESHOLD), "--backend", backend,
+                "--groups", "1", "--fps", str(sensor.CLOCK_HZ / PERIOD), "--json"]
         assert main(argv + (["--tap", "mask", "--out", str(out)] if backend == sim else [])) == 0
         results[backend] = json.loads(capsys.readouterr().out)
     for m, r in zip(results["model"]["frames"], results[sim]["frames"]):
         assert m["matches"] == r["matches"] and m["streaks"] == r["streaks"]
-    cfg = sensor.Config(30).model_config()
+    cfg = sensor.Config(THRESHOLD).model_config()
     for k, path in enumerate(results[sim]["tap"]["files"]):
         assert np.array_equal(cv2.imread(path, cv2.IMREAD_UNCHANGED), model.tap_image(frames[k], cfg, "mask"))
     assert any(r["streak_count"] for r in results[sim]["frames"])
@@ -131,7 +131,7 @@ def test_sensor_freerun_half_full_interrupt_keeps_a_small_fifo_whole(sim, half):
     from heliovision.sw.backend import run_rtl
 
     frames = scene(4, 71)
-    cfg = sensor.Config(30, CLASSES)
+    cfg = sensor.Config(THRESHOLD, CLASSES)
     want = sensor.run(frames, cfg)
     writes = [(n, v & ~(0 if half else 0b1000) if n == "IRQ_ENABLE" else v) for n, v in sensor.writes(cfg)]
     cap = run_rtl(sim, "sensor", frames, writes, groups=1, frame_cycles=PERIOD, match_fifo=64)
@@ -151,7 +151,7 @@ def test_sensor_freerun_unknown_tap_code_is_off(sim):
     from heliovision.sw.backend import run_rtl
 
     frames = scene(2, 71)
-    writes = [(n, 7 if n == "TAP" else v) for n, v in sensor.writes(sensor.Config(30, CLASSES), "gray")]
+    writes = [(n, 7 if n == "TAP" else v) for n, v in sensor.writes(sensor.Config(THRESHOLD, CLASSES), "gray")]
     cap = run_rtl(sim, "sensor", frames, writes, groups=1, frame_cycles=PERIOD)
     assert len(cap.records["tap"]["sof"]) == 0
 

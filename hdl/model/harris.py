@@ -8,9 +8,12 @@ GRAD_SHIFT = 2        # 11-bit Prewitt gradients → 9-bit, so that squares fit 
 PROD_SHIFT = 4        # 16-bit products → 12-bit (the paper's reduction)
 SUM_SHIFT = 0         # 3×3 sums of 12-bit products stay exact (15 bits): see docs/harris.md
 K_SHIFT = 4           # Harris k = 1/16
-RESP_SHIFT = 10       # response → strength; with the 13-bit saturation, the paper's truncation
 STRENGTH_BITS = 13
 STRENGTH_MAX = (1 << STRENGTH_BITS) - 1
+MANTISSA_BITS = 8     # strength code: exact below 2^9, then 8 bits after the leading one (docs/harris.md)
+#: The threshold that selects what the linear strength ``R >> 10`` of earlier versions did at its
+#: lowest threshold 1 (R ≥ 1,024): the commands' default.
+DEFAULT_THRESHOLD = 768
 BORDER = 3            # features need gradient (1) + sum (1) + non-maximum-suppression (1) windows
 
 
@@ -41,8 +44,31 @@ def response(frame, received=None):
     det = sxx * syy - sxy * sxy
     trace = sxx + syy
     r = det - ((trace * trace) >> K_SHIFT)
-    strength = np.minimum(np.maximum(r, 0) >> RESP_SHIFT, STRENGTH_MAX)
-    return np.where(defined, strength, 0), defined
+    return np.where(defined, strength_code(r), 0), defined
+
+
+def strength_code(r):
+    """The 13-bit strength of responses ``r``: monotonic over the whole range of R (``docs/harris.md``).
+
+    ``R ≤ 0`` gives 0; ``R < 512`` is itself; above, with ``n`` the bit length of R, the code is
+    ``(n − 8) · 256`` plus the 8 bits after R's leading one (a floating-point code, exponent and
+    mantissa, so that ``code(a) ≤ code(b)`` whenever ``a ≤ b``).
+    """
+    r = np.maximum(np.asarray(r, np.int64), 0)
+    n = np.zeros_like(r)
+    for k in range(40):
+        n = np.where(r >> k > 0, k + 1, n)
+    lead = MANTISSA_BITS + 1
+    high = ((n - MANTISSA_BITS) << MANTISSA_BITS) | ((r >> np.maximum(n - lead, 0)) & ((1 << MANTISSA_BITS) - 1))
+    return np.where(n <= lead, r, high)
+
+
+def response_floor(code):
+    """The smallest response whose strength is ``code`` (the inverse of :func:`strength_code`)."""
+    code = np.asarray(code, np.int64)
+    e, mantissa = code >> MANTISSA_BITS, code & ((1 << MANTISSA_BITS) - 1)
+    return np.where(code < 2 << MANTISSA_BITS, code,
+                    ((1 << MANTISSA_BITS) + mantissa) << np.maximum(e - 1, 0))
 
 
 def suppress(strength, threshold, nms=True):
@@ -68,7 +94,7 @@ def suppress(strength, threshold, nms=True):
     return ok
 
 
-def features(frame, threshold=1, nms=True, received=None):
+def features(frame, threshold=DEFAULT_THRESHOLD, nms=True, received=None):
     """Features of a frame in raster order: a structured array with ``x``, ``y``, ``strength``."""
     strength, _ = response(frame, received)
     ys, xs = np.nonzero(suppress(strength, threshold, nms))

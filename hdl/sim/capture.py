@@ -13,6 +13,7 @@ import dataclasses
 
 import numpy as np
 
+from heliovision.hdl.model.harris import DEFAULT_THRESHOLD
 from heliovision.hdl.model.pixel import frame_to_transfers
 from heliovision.hdl.sim import ZBT_SRAM, freerun
 from heliovision.hdl.sim.payload import pack, pack_rgb_pixels, unpack
@@ -70,7 +71,7 @@ def transfers(frames):
     return tuple(np.concatenate([p[k] for p in parts]) for k in range(3))
 
 
-def harris(sim, frames=None, width=None, height=None, threshold=1, nms=True, fifo_depth=4096,
+def harris(sim, frames=None, width=None, height=None, threshold=DEFAULT_THRESHOLD, nms=True, fifo_depth=4096,
            response=False, pause=None, seed=1, stream=None, spec=None):
     """Harris on gray frames (or on raw ``stream=(data, sof, eol)`` transfers, with faults).
 

@@ -1,5 +1,6 @@
 """``heliovision features IMAGE``: Harris features of any image, from the model or the RTL."""
 
+from heliovision.hdl.model.harris import DEFAULT_THRESHOLD
 from heliovision.sw.backend import BACKENDS
 
 NAME = "features"
@@ -8,7 +9,8 @@ HELP = "detect Harris features (x, y, strength) in an image file"
 
 def add_arguments(parser):
     parser.add_argument("image", help="image file (input rules: docs/cli.md; colour is converted to gray)")
-    parser.add_argument("--threshold", type=int, default=1, help="minimum strength, 0..8191 (default: 1)")
+    parser.add_argument("--threshold", type=int, default=DEFAULT_THRESHOLD,
+                        help=f"minimum strength code, 0..8191 (docs/harris.md; default {DEFAULT_THRESHOLD}: R ≥ 1,024)")
     parser.add_argument("--no-nms", action="store_true", help="paper mode: no non-maximum suppression")
     parser.add_argument("--backend", choices=BACKENDS, default="model",
                         help="golden model (default) or the RTL under a simulator")

@@ -2,6 +2,7 @@
 
 import numpy as np
 
+from heliovision.hdl.model.harris import DEFAULT_THRESHOLD
 from heliovision.sw.backend import BACKENDS
 
 NAME = "match"
@@ -12,7 +13,8 @@ QUALITY = ("ssd", "second", "left", "right", "up", "down")
 def add_arguments(parser):
     parser.add_argument("frame_a", metavar="FRAME_A", help="frame k (features are detected here)")
     parser.add_argument("frame_b", metavar="FRAME_B", help="frame k+1, same size")
-    parser.add_argument("--threshold", type=int, default=1, help="Harris minimum strength (default: 1)")
+    parser.add_argument("--threshold", type=int, default=DEFAULT_THRESHOLD,
+                        help=f"Harris minimum strength code (docs/harris.md; default {DEFAULT_THRESHOLD}: R ≥ 1,024)")
     parser.add_argument("--backend", choices=BACKENDS, default="model",
                         help="golden models (default) or the RTL of Harris and the correlator "
                              "under a simulator")

@@ -2,6 +2,7 @@
 
 import os
 
+from heliovision.hdl.model.harris import DEFAULT_THRESHOLD
 from heliovision.sw.backend import BACKENDS
 
 NAME = "sensor"
@@ -13,7 +14,8 @@ def add_arguments(parser):
 
     parser.add_argument("sources", metavar="SOURCE", nargs="+",
                         help="image files, directories, globs or videos, in order (input rules: docs/cli.md)")
-    parser.add_argument("--threshold", type=int, default=1, help="Harris minimum strength (default: 1)")
+    parser.add_argument("--threshold", type=int, default=DEFAULT_THRESHOLD,
+                        help=f"Harris minimum strength code (docs/harris.md; default {DEFAULT_THRESHOLD}: R ≥ 1,024)")
     parser.add_argument("--classes", metavar="FILE",
                         help="colour classes JSON (default: the paper's red and cyan, sw/data/classes.json)")
     parser.add_argument("--backend", choices=BACKENDS, default="model",

@@ -10,7 +10,7 @@ from tb.bench.simulate import measure
 FIGURES = {
     "harris.cycles_per_pixel": "cycles per pixel after pipeline fill, 640x480, no stalls (target 1.00)",
     "harris.latency_cycles": "first pixel in to first response pixel out, cycles",
-    "harris.features_per_frame": "features (threshold 1, NMS) on the textured 640x480 test scene",
+    "harris.features_per_frame": "features (default threshold, NMS) on the textured 640x480 test scene",
     "harris.model_ms_per_frame": "golden model, response and features of one 640x480 frame, ms",
     "rank.cycles_per_pixel": "rank transform: cycles per pixel after pipeline fill, 640x480 (target 1.00)",
     "rank.latency_cycles": "rank transform: first pixel in to first rank out, cycles",
@@ -31,7 +31,8 @@ def run():
     size = [640, 480]
     h = measure("verilator", "harris", "heliovision.hdl.harris:Harris",
                 {"width": 640, "height": 480, "nms": True, "fifo_depth": 4096}, "tb.test_harris",
-                size=size, nms=True, threshold=1, kinds=["texture"], pattern="none", seed=1)
+                size=size, nms=True, threshold=harris_model.DEFAULT_THRESHOLD, kinds=["texture"], pattern="none",
+                seed=1)
     r = measure("verilator", "rank", "heliovision.hdl.rank:RankTransform", {"width": 640, "height": 480},
                 "tb.test_rank", size=size, kinds=["texture"], pattern="none", seed=1)
     frame = images.make("texture", 480, 640, 1)

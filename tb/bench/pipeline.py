@@ -26,7 +26,7 @@ FRAMES = 16
 
 FIGURES = {
     "pipeline.model_fps": "sensor models + processor loop, 640x480 zoomed-out ground, one process, frames/s",
-    "pipeline.features_per_frame": "  Harris features per frame in that run (threshold 1), median",
+    "pipeline.features_per_frame": "  Harris features per frame in that run (default threshold), median",
     "pipeline.harris_ms": "  of which Harris model (rgb2gray + detector), ms per frame",
     "pipeline.matcher_ms": "  correlator model, ms per frame pair",
     "pipeline.colour_ms": "  HSV + classes + streaks models, ms per frame",

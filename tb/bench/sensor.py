@@ -29,10 +29,12 @@ for _name, (_g, _l) in ORGANISATIONS.items():
 
 
 def scene():
-    """Three frames of a texture moving 2 px right and 1 px down per frame, with the threshold that
-    gives the paper's feature count on the first."""
-    big = images.make("texture", H + 8, W + 8, 3)
-    frames = [np.repeat(big[4 - k:4 - k + H, 4 - 2 * k:4 - 2 * k + W, None], 3, -1) for k in range(3)]
+    """Three frames of a texture moving 2 px right and 1 px down per frame, with sensor noise (σ 8,
+    new in every frame), and the threshold that gives the paper's feature count on the first."""
+    big = images.make("texture", H + 8, W + 8, 3).astype(float)
+    rng = np.random.default_rng(3)
+    frames = [np.clip(np.repeat(big[4 - k:4 - k + H, 4 - 2 * k:4 - 2 * k + W, None], 3, -1)
+                      + rng.normal(0, 8, (H, W, 1)), 0, 255).astype(np.uint8) for k in range(3)]
     strengths = np.sort(harris.features(rgb2gray(frames[0]), 1)["strength"])[::-1]
     threshold = int(strengths[min(FEATURES, len(strengths)) - 1])
     return frames, threshold
