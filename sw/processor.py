@@ -200,7 +200,7 @@ def target_dict(estimate, dots):
     return out
 
 
-def process(frames, config=None, settings=None, backend="model", chunk=16):
+def process(frames, config=None, settings=None, backend="model", chunk=16, budget=None):
     """The sensor and the loop over a sequence of RGB frames, one :class:`FrameResult` at a time.
 
     The sensor (:func:`heliovision.sw.sensor.run`) runs on chunks of ``chunk`` frames, each with the
@@ -215,6 +215,10 @@ def process(frames, config=None, settings=None, backend="model", chunk=16):
     settings : Settings, optional
     backend : str
         The sensor's backend (``"model"``, ``"icarus"``, ``"verilator"``).
+    budget : heliovision.sw.budget.FeatureBudget, optional
+        Choose each frame's Harris threshold from the previous frame's feature count (the frames
+        then go to the sensor one at a time; an RTL backend sees each pair at the later frame's
+        threshold, the model at the thresholds each frame had).
 
     Yields
     ------
@@ -223,11 +227,23 @@ def process(frames, config=None, settings=None, backend="model", chunk=16):
     from heliovision.sw import sensor
 
     loop, previous, base, batch = None, None, 0, []
+    config = config or sensor.Config()
+    if budget is not None:
+        chunk, budget.threshold = 1, config.threshold
+    thresholds = []                                   # of the previous and the current frame
 
     def flush():
         nonlocal previous, base
         given = ([previous] if previous is not None else []) + batch
-        out = sensor.run(given, config, backend=backend).frames
+        if budget is None:
+            out = sensor.run(given, config, backend=backend).frames
+        else:
+            thresholds[:] = thresholds[-1:] + [budget.threshold]
+            cfgs = [dataclasses.replace(config, threshold=t) for t in thresholds[-len(given):]]
+            out = sensor.run(given, cfgs if backend == "model" else cfgs[-1], backend=backend).frames
+            last = out[-1]
+            budget.update(len(last.features) if last.features is not None
+                          else last.counters.get("HARRIS_FRAME_FEATURES", budget.target))
         skip = 1 if previous is not None else 0
         results = []
         for f in out[skip:]:

@@ -2,6 +2,7 @@
 
 import os
 
+from heliovision.hdl.model.harris import DEFAULT_THRESHOLD
 from heliovision.sw.backend import BACKENDS
 
 NAME = "drift"
@@ -18,7 +19,12 @@ def add_source_arguments(parser):
                              "(in name order)")
     parser.add_argument("--backend", choices=BACKENDS, default="model",
                         help="the sensor's golden model (default) or its RTL under a simulator")
-    parser.add_argument("--threshold", type=int, default=1, help="Harris minimum strength (default: 1)")
+    parser.add_argument("--threshold", type=int, default=DEFAULT_THRESHOLD,
+                        help=f"Harris minimum strength code (docs/harris.md; default {DEFAULT_THRESHOLD}: R ≥ 1,024)")
+    parser.add_argument("--features", type=int, default=0, metavar="N",
+                        help="feature budget: steer the threshold frame by frame to about N features (from "
+                             "--threshold; 2636 is what the paper's correlator matches at 640x480, 30 fps; "
+                             "default 0: a fixed threshold)")
     parser.add_argument("--csv", metavar="OUT.csv", help="write one line per frame (pair) as CSV")
     parser.add_argument("--plot", metavar="OUT.png", help="draw the run as a PNG")
     parser.add_argument("--packets", metavar="OUT.bin", help="write the autopilot packets (docs/autopilot_link.md)")
@@ -67,6 +73,8 @@ def load_frames(args):
 
     if not 0 <= args.threshold <= harris.STRENGTH_MAX:
         raise CommandError(f"--threshold must be 0..{harris.STRENGTH_MAX}")
+    if not 0 <= args.features <= 1 << 20:
+        raise CommandError("--features must be 0 (off) .. 1048576")
     frames = sensor.read_frames(args.sources)
     if len(frames) < 2:
         raise CommandError(f"{len(frames)} frame(s): a sequence needs at least two")
@@ -80,14 +88,16 @@ def load_frames(args):
 def run_loop(args, frames, settings, label, config=None):
     """Run the sensor and the processor loop over ``frames`` with a progress line: the results."""
     from heliovision.sw import processor, sensor
+    from heliovision.sw.budget import FeatureBudget
     from heliovision.sw.cli import CommandError
     from heliovision.sw.progress import Progress
 
     config = config or sensor.Config(threshold=args.threshold)
+    budget = FeatureBudget(args.features, config.threshold) if args.features else None
     bar = Progress(label, len(frames), args.quiet)
     results = []
     try:
-        for r in processor.process(frames, config, settings, backend=args.backend):
+        for r in processor.process(frames, config, settings, backend=args.backend, budget=budget):
             results.append(r)
             bar.update()
     except ValueError as exc:       # e.g. a backend the sensor does not run yet
