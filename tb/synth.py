@@ -275,8 +275,8 @@ def synthesise(name, component=None, parts=False):
     return result
 
 
-def _row(name, r):
-    return f"{name:20s} {r['lut']:7d} {r['ff']:7d} {r['ramb16']:7d} {r['dsp48']:6d} {r['lutram']:7d}"
+def _row(name, r, width=20):
+    return f"{name:{width}s} {r['lut']:7d} {r['ff']:7d} {r['ramb16']:7d} {r['dsp48']:6d} {r['lutram']:7d}"
 
 
 def _share(r):
@@ -313,10 +313,13 @@ def main(argv=None):
         r = results["sensor"]
         print("\nsensor by part (one hierarchical synthesis; '(top)' is the top level's own glue):")
         for part, p in sorted(r["parts"].items(), key=lambda kv: -kv[1]["lut"]):
-            print("  " + _row(part, p)[2:])
+            print("  " + _row(part, p, 18))
         print(f"sensor against the XC4VFX60 ({FX60['lut']:,} LUT4, {FX60['ramb16']} RAMB16, "
               f"{FX60['dsp48']} DSP48): {_share(r)}")
-        print("the paper: \"only about 1/3 of the current Helios FPGA slices are utilized\"")
+        slices = max(r["lut"], r["ff"]) / 2     # a Virtex-4 slice holds two LUT4 and two flip-flops
+        print(f"slices: at least {slices:,.0f} of {FX60['lut'] // 2:,} ({200 * slices / FX60['lut']:.1f} %) "
+              "if packing were perfect; the paper: \"only about 1/3 of the current Helios FPGA slices are "
+              "utilized\"")
     print(f"\nwrote {path}")
     if failed:
         print(f"synth: failed on {', '.join(failed)}", file=sys.stderr)
