@@ -5,6 +5,7 @@ of Yosys's and nextpnr's reports in the layout of the pinned versions, the error
 or missing tool, and the command lines' answers to bad input.
 """
 
+import json
 import pathlib
 import re
 import sys
@@ -195,3 +196,41 @@ def test_vendor_constraints_agree_with_the_open_flow():
     sdc = pnr.sdc_clocks((ROOT / "constraints/heliovision.sdc").read_text())
     assert {net: periods[tnm] for net, tnm in nets.items()} == sdc
     assert len(re.findall(r"^TIMESPEC .* DATAPATHONLY;", ucf, re.M)) == 2     # both crossings bounded
+
+
+def test_pnr_reuses_the_seeds_of_an_unchanged_netlist(tmp_path, monkeypatch):
+    """The tools faked: what runs when, and which reports count, for the same and for new Verilog."""
+    from heliovision.hdl.rgb2gray import RGBToGray
+
+    (tmp_path / "constraints").mkdir()
+    (tmp_path / "constraints/heliovision.sdc").write_text((ROOT / "constraints/heliovision.sdc").read_text())
+    monkeypatch.chdir(tmp_path)
+    ran = []
+
+    def fake(cmd, log, what, cwd=None):
+        ran.append(what)
+        if "yosys" in what:
+            script = pathlib.Path(cmd[-1]).read_text()
+            pathlib.Path(re.search(r"-json (\S+)", script).group(1)).write_text("{}")
+            pathlib.Path(re.search(r"-o (\S+) stat", script).group(1)).write_text(STAT)
+        else:
+            seed = int(cmd[cmd.index("--seed") + 1])
+            report = {"fmax": {"posedge clk": {"achieved": 90.0 + seed, "constraint": 100}},
+                      "utilization": {}, "critical_paths": []}
+            pathlib.Path(cmd[cmd.index("--report") + 1]).write_text(json.dumps(report))
+    monkeypatch.setattr(pnr, "find_tool", lambda name: name)
+    monkeypatch.setattr(pnr, "run_tool", fake)
+
+    first = pnr.place_and_route("rgb2gray", RGBToGray(), (1, 2), log=lambda line: None)
+    assert len(ran) == 3 and first["fmax"] == {"posedge clk": 92.0} and not first["meets"]
+    assert not first["cached"] and first["lut4"] == 5      # the LUT4s of the design hierarchy
+    ran.clear()
+    again = pnr.place_and_route("rgb2gray", RGBToGray(), (2, 3), previous=first, log=lambda line: None)
+    assert ran == ["nextpnr-ecp5 on rgb2gray (seed 3)"] and set(again["seeds"]) == {"1", "2", "3"}
+    assert again["fmax"] == {"posedge clk": 93.0} and again["best_seed"] == 3
+    ran.clear()
+    assert pnr.place_and_route("rgb2gray", RGBToGray(), (3,), previous=again, log=lambda line: None)["cached"]
+    assert ran == []
+    stale = dict(again, key="another netlist")
+    fresh = pnr.place_and_route("rgb2gray", RGBToGray(), (1,), previous=stale, log=lambda line: None)
+    assert len(ran) == 2 and set(fresh["seeds"]) == {"1"}     # synthesised again; old seeds dropped
