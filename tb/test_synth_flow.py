@@ -156,13 +156,16 @@ def test_report_fmax_and_worst_path():
             _step("logic", 0.4, "total_TRELLIS_FF_Q_DI_CCU2C_S0"),
             _step("routing", 0.6, "z", "total_TRELLIS_FF_Q_DI", ["core.v:4.13-4.18"]),
             _step("setup", 0.1, "total_TRELLIS_FF_Q")]
-    report = {"fmax": {"posedge clk": {"achieved": 87.5, "constraint": 100},
-                       "posedge cam_clk": {"achieved": 250.0, "constraint": 100}},
+    # fmax by clock net, paths by edge; the cam_clk path is listed first and is not the slowest clock's
+    other = [_step("clk-to-q", 0.5, "held_TRELLIS_FF_Q"), _step("setup", 0.1, "held_TRELLIS_FF_Q")]
+    report = {"fmax": {"clk": {"achieved": 87.5, "constraint": 100},
+                       "cam_clk": {"achieved": 250.0, "constraint": 100}},
               "utilization": {"DP16KD": {"available": 208, "used": 4}},
               "critical_paths": [{"from": "posedge cam_clk", "to": "posedge clk", "path": path},
+                                 {"from": "posedge cam_clk", "to": "posedge cam_clk", "path": other},
                                  {"from": "posedge clk", "to": "posedge clk", "path": path}]}
     r = pnr.parse_report(report, VERILOG)
-    assert r["fmax"] == {"posedge clk": 87.5, "posedge cam_clk": 250.0}
+    assert r["fmax"] == {"clk": 87.5, "cam_clk": 250.0}
     assert r["utilization"] == {"DP16KD": 4}
     w = r["worst"]
     assert w["clock"] == "posedge clk" and w["logic_levels"] == 2 and w["delay_ns"] == pytest.approx(3.6)
@@ -176,6 +179,7 @@ def test_rtl_names():
     assert pnr.rtl_name("o__payload_TRELLIS_FF_Q_2_DI_CCU2C_S1_CIN") == "o__payload"
     assert pnr.rtl_name("buffer.mem_DP16KD_DOA3") == "buffer.mem"
     assert pnr.rtl_name("$abc$123$auto$456") is None
+    assert pnr.rtl_name("matcher.$12") == "matcher"
 
 
 def test_constraints_per_core():
