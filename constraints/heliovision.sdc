@@ -10,5 +10,5 @@ create_clock -period 10.0 -name clk [get_ports clk]
 # design that meets it meets any real pixel clock. Edit it for your camera.
 create_clock -period 10.0 -name cam_clk [get_ports cam_clk]
 
-# clk and cam_clk are unrelated: nextpnr analyses no path between two clocks (it reports them apart),
+# clk and cam_clk are unrelated: nextpnr reports the paths between them but checks no constraint there;
 # the vendor flow bounds those crossings instead (constraints/heliovision.ucf).

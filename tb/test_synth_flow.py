@@ -238,3 +238,26 @@ def test_pnr_reuses_the_seeds_of_an_unchanged_netlist(tmp_path, monkeypatch):
     stale = dict(again, key="another netlist")
     fresh = pnr.place_and_route("rgb2gray", RGBToGray(), (1,), previous=stale, log=lambda line: None)
     assert len(ran) == 2 and set(fresh["seeds"]) == {"1"}     # synthesised again; old seeds dropped
+
+
+def test_a_core_on_which_abc9_dies_is_mapped_with_classic_abc(tmp_path, monkeypatch):
+    from heliovision.hdl.rgb2gray import RGBToGray
+
+    assert synth.abc_died("2.45.11.4. Executing ABC9.\nRunning ABC command: yosys-abc\n\n")
+    assert not synth.abc_died("ERROR: Module `x' not found\nRunning ABC command: yosys-abc")
+    monkeypatch.chdir(tmp_path)
+    scripts = []
+
+    def fake(cmd, log, what, cwd=None):
+        script = pathlib.Path(cmd[-1]).read_text()
+        scripts.append(script)
+        if "abc -lut 4" not in script:          # ABC9 dies as it does under WebAssembly
+            pathlib.Path(log).write_text("Executing ABC9.\nRunning ABC command: yosys-abc\n")
+            raise synth.FlowError(f"{what} failed")
+        pathlib.Path(log).write_text("done\n")
+        pathlib.Path(re.search(r"-o (\S+) stat", script).group(1)).write_text(STAT)
+    monkeypatch.setattr(synth, "find_tool", lambda name: name)
+    monkeypatch.setattr(synth, "run_tool", fake)
+    r = synth.synthesise("rgb2gray", RGBToGray())
+    assert len(scripts) == 2 and r["abc"] == "abc (ABC9 died)" and r["lut"] == 8
+    assert (tmp_path / "build/synth/rgb2gray.abc9.log").exists()
