@@ -308,7 +308,7 @@ def test_freerun_vga_paper_mode_frame_features_does_not_wrap(sim):
     exp = model.features(frame, 1, nms=False)
     assert len(exp) > 1 << 18, "the frame must hold more features than 18 bits count"
     assert 1 << FRAME_FEATURES_BITS > 1024 * 512
-    cap = capture.harris(sim, [frame], nms=False, seed=30)
+    cap = capture.harris(sim, [frame], threshold=1, nms=False, seed=30)
     compare_records("harris features", exp, capture.harris_features(cap)[0], ["x", "y", "strength"])
     compare_values("frame_features", len(exp), cap.counters["frame_features"])
     compare_values("overflow", 0, cap.counters["overflow"])
