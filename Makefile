@@ -12,7 +12,7 @@ CORES  ?=
 export PNR_SEEDS PNR_ALLOW_FAIL PNR_FORCE
 # Amaranth orders a module's clock-domain ports by Python's string hashing: a fixed seed gives the same
 # Verilog in every run, which make pnr's reuse of results (keyed by the Verilog) needs.
-synth pnr bench: export PYTHONHASHSEED := 0
+synth pnr bench verilog: export PYTHONHASHSEED := 0
 
 export HV_SIM := $(SIM)
 export HV_WAVES := $(WAVES)
