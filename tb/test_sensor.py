@@ -1,8 +1,9 @@
 """The integrated sensor (``hdl/sensor.py``) from camera pins to the processor bus, against the sensor model.
 
-A processor model (cocotbext-wishbone's master, with random wait states) configures the sensor,
-waits for the interrupt and drains the result FIFOs; a camera model drives the camera port on its own
-clock. Matches, streaks and counters must equal ``hdl/model/sensor.py`` on every frame.
+A processor model (``tb/wishbone_master.py``, with random wait states) configures the sensor, serves
+its interrupts and drains the result FIFOs while a camera model drives the camera port on its own
+clock. A scenario scripts each frame: clean or faulty, served or not, a register written in mid-frame.
+Matches, streaks and counters must equal ``hdl/model/sensor.py`` wherever the outcome is defined.
 """
 
 import cocotb
