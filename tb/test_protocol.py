@@ -61,3 +61,16 @@ def test_harness_sink_catches_a_broken_stream(sim, withdraw):
     result = run.run({}, pause={"o": 180}, settle=400)
     assert result.counters["violations"] > 0 and len(result.protocol) == result.counters["violations"]
     assert WHAT[withdraw] in result.protocol[0] and result.protocol[0].split()[0].isdigit()
+
+
+def test_counters_with_unknown_bits_are_a_simulation_error(tmp_path):
+    """Icarus prints an output with X bits as ``x``: the run fails with the output's name, not a
+    ValueError from deep inside the parser."""
+    from heliovision.hdl.sim.freerun import SimulationError, read_counters
+
+    path = tmp_path / "counters.txt"
+    path.write_text("cycles 120\nserved_matches x\ntimeout 0\n")
+    with pytest.raises(SimulationError, match="served_matches"):
+        read_counters(path, "sensor_run on icarus")
+    path.write_text("cycles 120\ntimeout 0\n")
+    assert read_counters(path, "x") == {"cycles": 120, "timeout": 0}

@@ -473,7 +473,7 @@ class FreeRun:
         if rc != 0 or not counters_file.exists():
             raise SimulationError(f"{self.core} on {self.sim} exited with {rc} before the end of the run:\n"
                                   + _tail(log))
-        counters = {k: int(v) for k, v in (ln.split() for ln in counters_file.read_text().splitlines())}
+        counters = read_counters(counters_file, f"{self.core} on {self.sim}")
         outputs = {}
         for name in capture:
             outputs[name] = _read_records(tmp / f"out_{name}.bin", self.ports.sinks[name])
@@ -485,6 +485,16 @@ class FreeRun:
         rate = counters["cycles"] / max(seconds, 1e-9)
         self.progress.done(f"{counters['cycles']:,} cycles in {seconds:.1f} s ({rate / 1e3:,.0f}k cycles/s)")
         return Result(outputs, counters, events, protocol, seconds)
+
+
+def read_counters(path, what):
+    """The harness's end-of-run counters file as name → int; a value with unknown (X or Z) bits, which
+    only a four-state simulator shows, is a :class:`SimulationError` naming the outputs."""
+    values = dict(ln.split() for ln in pathlib.Path(path).read_text().splitlines())
+    unknown = sorted(k for k, v in values.items() if not v.isdigit())
+    if unknown:
+        raise SimulationError(f"{what}: output(s) {', '.join(unknown)} hold unknown (X/Z) bits at the end of the run")
+    return {k: int(v) for k, v in values.items()}
 
 
 def _tail(path, lines=30):
