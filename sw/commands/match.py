@@ -28,7 +28,6 @@ def run(args):
     from heliovision.hdl.model import harris, matcher
     from heliovision.sw.cli import CommandError
     from heliovision.sw.imageio import load_gray
-    from heliovision.sw.subpixel import refine
 
     if not 0 <= args.threshold <= harris.STRENGTH_MAX:
         raise CommandError(f"--threshold must be 0..{harris.STRENGTH_MAX}")
@@ -65,16 +64,22 @@ def run(args):
         skipped, n_features = cap.counters["skipped"], len(xy)
         overflow = detected.counters["overflow"] + cap.counters["overflow"]
         simulation = {"harris": simulation_report(detected), "matcher": simulation_report(cap)}
-    arr = np.array([tuple(p[k] for k in matcher.PAIR_DTYPE.names) for p in pairs], matcher.PAIR_DTYPE)
-    x2, y2, valid = refine(arr)
-    for p, fx, fy, ok in zip(pairs, x2, y2, valid):
-        p.update({"x2_refined": round(float(fx), 4), "y2_refined": round(float(fy), 4), "refined": bool(ok)})
+    pairs = json_pairs(np.array([tuple(p[k] for k in matcher.PAIR_DTYPE.names) for p in pairs], matcher.PAIR_DTYPE))
     result = {"width": w, "height": h, "backend": args.backend, "threshold": args.threshold,
               "feature_count": n_features, "skipped": skipped, "overflow": overflow, "count": len(pairs),
               "pairs": pairs}
     if simulation:
         result["simulation"] = simulation
     return result
+
+
+def json_pairs(pairs):
+    """Match records (``PAIR_DTYPE``) as JSON objects, with their sub-pixel refinement (``sw/subpixel.py``)."""
+    from heliovision.sw.subpixel import refine
+
+    x2, y2, ok = refine(pairs)
+    return [{**{k: int(p[k]) for k in pairs.dtype.names}, "x2_refined": round(float(fx), 4),
+             "y2_refined": round(float(fy), 4), "refined": bool(r)} for p, fx, fy, r in zip(pairs, x2, y2, ok)]
 
 
 def text(result):

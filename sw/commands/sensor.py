@@ -76,12 +76,9 @@ def run(args):
 
 
 def _frame(f):
-    from heliovision.sw.subpixel import refine
+    from heliovision.sw.commands.match import json_pairs
 
-    x2, y2, ok = refine(f.matches)
-    matches = [{**{k: int(m[k]) for k in m.dtype.names}, "x2_refined": round(float(fx), 4),
-                "y2_refined": round(float(fy), 4), "refined": bool(r)}
-               for m, fx, fy, r in zip(f.matches, x2, y2, ok)]
+    matches = json_pairs(f.matches)
     streaks = [{k: int(s[k]) for k in s.dtype.names} for s in f.streaks]
     out = {"k": f.k, "match_count": len(matches), "skipped": int(f.skipped), "streak_count": len(streaks),
            "matches": matches, "streaks": streaks}
