@@ -21,8 +21,8 @@ class RGBToHSV(wiring.Component):
     """Integer HSV as OpenCV's ``COLOR_RGB2HSV_FULL``, without dividers.
 
     Saturation and hue are products with reciprocals read from two 256-entry ROMs
-    (``lib.memory``, synchronous read). Stages: (1) max, min, which channel is the max;
-    (2) difference, hue numerator, ROM reads; (3) products; (4) rounding; (5) hue wrap and output
+    (``lib.memory``, synchronous read). Stages: (1) max, min, which channel is the max, ROM reads;
+    (2) difference, hue numerator, the ROM data registered; (3) products; (4) rounding; (5) hue wrap and output
     register. The whole pipeline stalls when ``o`` is not ready (:class:`heliovision.hdl.pipeline.Pipeline`).
     Markers pass through unchanged.
 
@@ -55,22 +55,24 @@ def rgb_to_hsv(m, i, o):
     px = i.payload
     r, g, b = px.data.r, px.data.g, px.data.b
 
-    # Stage 1: max and min; ties choose R, then G (as the model's hue_numerator).
+    # Stage 1: max and min; ties choose R, then G (as the model's hue_numerator). The ROMs are
+    # addressed from the same combinational max and difference, so that their data is registered into
+    # stage 2 and the multipliers of stage 3 start from flip-flops (block-RAM output is slow).
     gb_max, gb_min = Mux(g > b, g, b), Mux(g < b, g, b)
     r_max = r >= gb_max
-    s1 = p.stage(r=r, g=g, b=b, v=Mux(r_max, r, gb_max), mn=Mux(r <= gb_min, r, gb_min),
-                 sel=Mux(r_max, 0, Mux(g >= b, 1, 2)), sof=px.sof, eol=px.eol)
+    v, mn = Mux(r_max, r, gb_max), Mux(r <= gb_min, r, gb_min)
+    m.d.comb += [sat_rd.addr.eq(v), hue_rd.addr.eq((v - mn)[:8]), sat_rd.en.eq(p.en), hue_rd.en.eq(p.en)]
+    s1 = p.stage(r=r, g=g, b=b, v=v, mn=mn, sel=Mux(r_max, 0, Mux(g >= b, 1, 2)), sof=px.sof, eol=px.eol)
 
-    # Stage 2: difference and sextant numerator (signed, -255..1275); the ROMs latch the
-    # reciprocals of v and of the difference in the same clock.
+    # Stage 2: difference and sextant numerator (signed, -255..1275), and the reciprocals of v and of
+    # the difference.
     d = Signal(8)
-    m.d.comb += [d.eq(s1.v - s1.mn), sat_rd.addr.eq(s1.v), hue_rd.addr.eq(d),
-                 sat_rd.en.eq(p.en), hue_rd.en.eq(p.en)]
+    m.d.comb += d.eq(s1.v - s1.mn)
     hn = Mux(s1.sel == 0, s1.g - s1.b, Mux(s1.sel == 1, s1.b - s1.r + 2 * d, s1.r - s1.g + 4 * d))
-    s2 = p.stage(d=d, hn=hn, v=s1.v, sof=s1.sof, eol=s1.eol)
+    s2 = p.stage(d=d, hn=hn, v=s1.v, sat=sat_rd.data, hue=hue_rd.data, sof=s1.sof, eol=s1.eol)
 
     # Stage 3: the two products (one DSP multiply each).
-    s3 = p.stage(sp=s2.d * sat_rd.data, hp=s2.hn * hue_rd.data, v=s2.v, sof=s2.sof, eol=s2.eol)
+    s3 = p.stage(sp=s2.d * s2.sat, hp=s2.hn * s2.hue, v=s2.v, sof=s2.sof, eol=s2.eol)
 
     # Stage 4: round to nearest, ties up (the arithmetic shift floors).
     half = 1 << (SHIFT - 1)
