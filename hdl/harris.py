@@ -91,19 +91,22 @@ class HarrisResponse(wiring.Component):
         defined = w.inside
         for cell in cells:
             defined = defined & cell.valid
-        s1 = p.stage(sxx=sum(c.xx for c in cells) >> spec.SUM_SHIFT,
-                     syy=sum(c.yy for c in cells) >> spec.SUM_SHIFT,
-                     sxy=sum(c.xy for c in cells) >> spec.SUM_SHIFT,
-                     defined=defined, sof=w.sof, eol=w.eol)
-        s2 = p.stage(a=s1.sxx * s1.syy, b=s1.sxy * s1.sxy, trace=s1.sxx + s1.syy,
+        # Nine-term sums in two stages (three row sums, then their sum): one adder tree of nine
+        # 12-bit terms does not fit a 100 MHz cycle.
+        rows = {f"{k}{r}": sum(getattr(w.taps[r][c], k) for c in range(3)) for k in ("xx", "yy", "xy") for r in range(3)}
+        s1 = p.stage(**rows, defined=defined, sof=w.sof, eol=w.eol)
+        s2 = p.stage(**{f"s{k}": sum(getattr(s1, f"{k}{r}") for r in range(3)) >> spec.SUM_SHIFT
+                        for k in ("xx", "yy", "xy")},
                      defined=s1.defined, sof=s1.sof, eol=s1.eol)
-        s3 = p.stage(det=_signed(s2.a) - _signed(s2.b), t2=s2.trace * s2.trace,
+        s3 = p.stage(a=s2.sxx * s2.syy, b=s2.sxy * s2.sxy, trace=s2.sxx + s2.syy,
                      defined=s2.defined, sof=s2.sof, eol=s2.eol)
+        s4 = p.stage(det=_signed(s3.a) - _signed(s3.b), t2=s3.trace * s3.trace,
+                     defined=s3.defined, sof=s3.sof, eol=s3.eol)
         r = Signal(signed(32))
-        m.d.comb += r.eq(s3.det - _signed(s3.t2 >> spec.K_SHIFT))
+        m.d.comb += r.eq(s4.det - _signed(s4.t2 >> spec.K_SHIFT))
         # The code's leading-one search and shift get a stage of their own, after the subtraction.
-        s4 = p.stage(r=r, defined=s3.defined, sof=s3.sof, eol=s3.eol)
-        p.output(data=Mux(s4.defined, strength_code(m, s4.r), 0), sof=s4.sof, eol=s4.eol)
+        s5 = p.stage(r=r, defined=s4.defined, sof=s4.sof, eol=s4.eol)
+        p.output(data=Mux(s5.defined, strength_code(m, s5.r), 0), sof=s5.sof, eol=s5.eol)
         return m
 
 
