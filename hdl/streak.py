@@ -98,7 +98,7 @@ def find_streaks(m, i, o, status, width, height, depth):
     ix, iy = Signal(range(W)), Signal(range(H))
     prev = Signal(C)                        # class bits of the previous pixel of this line
     first = Signal(data.ArrayLayout(xw, C))
-    acc = Signal(32)                        # records queued for the current frame
+    acc = Signal(32)                        # records queued for the current frame (one cycle behind)
 
     px = i.payload
     mask = px.data
@@ -135,8 +135,6 @@ def find_streaks(m, i, o, status, width, height, depth):
                  i.ready.eq(1), status.error.eq(error)]
     queued = wire("queued", Mux(push & fifo.w_rdy, n_ends, 0))
 
-    with m.If(push & ~fifo.w_rdy):
-        m.d.sync += status.overflow.eq(status.overflow + n_ends)
     with m.If(good):
         m.d.sync += [prev.eq(Mux(px.eol, 0, mask)), k.eq(Mux(start, 0, k) + 1),
                      ix.eq(Mux(px.eol, 0, col + 1)), iy.eq(Mux(px.eol, row + 1, row)),
@@ -144,26 +142,19 @@ def find_streaks(m, i, o, status, width, height, depth):
         for c in range(C):
             with m.If(mask[c] & ~pm[c]):                    # a run of class c starts here
                 m.d.sync += first[c].eq(col)
-    # Frame accounting; later statements take precedence, so completion comes last.
-    with m.If(good):
-        m.d.sync += acc.eq(Mux(early, 0, acc) + queued)
-    with m.If(early):
-        m.d.sync += [status.frames.eq(status.frames + 1), status.count.eq(acc)]
     with m.If(start):
         m.d.sync += dropping.eq(0)
     with m.If(junk):
-        m.d.sync += [status.dropped.eq(status.dropped + 1), dropping.eq(1)]
+        m.d.sync += dropping.eq(1)
     with m.If((junk & ~dropping) | early | bad_eol):
-        m.d.sync += [status.frame_errors.eq(status.frame_errors + 1 + (early & bad_eol)), error.eq(1)]
+        m.d.sync += error.eq(1)
     with m.If(bad_eol):
         # The frame (the one just started, after an early sof) ends; wait for the next sof.
-        m.d.sync += [status.dropped.eq(status.dropped + 1), in_frame.eq(0), prev.eq(0), acc.eq(0),
-                     status.frames.eq(status.frames + 1 + early),
-                     status.count.eq(Mux(early, 0, acc))]
+        m.d.sync += [in_frame.eq(0), prev.eq(0)]
     with m.If(last_px):
-        m.d.sync += [in_frame.eq(0), acc.eq(0), error.eq(0),
-                     status.frames.eq(status.frames + 1 + early),
-                     status.count.eq(Mux(early, 0, acc) + queued)]
+        m.d.sync += [in_frame.eq(0), error.eq(0)]
+    _account(m, status, acc, good=good, early=early, junk=junk, new_junk=junk & ~dropping, bad_eol=bad_eol,
+             last_px=last_px, queued=queued, lost=Mux(push & ~fifo.w_rdy, n_ends, 0))
 
     # --- serialiser: one record per clock from the FIFO head -------------------------------
     held = Signal(layout)
@@ -190,3 +181,30 @@ def find_streaks(m, i, o, status, width, height, depth):
     m.d.comb += fifo.r_en.eq(load)
     with m.If(load):
         m.d.sync += [held.eq(fifo.r_data), rem.eq(Cat(view.prev, view.here))]
+
+
+def _account(m, status, acc, **events):
+    """The counters, from the pixel's ``events`` registered once: they change one cycle after the
+    pixel, so that no 32-bit addition follows the run logic in the same cycle (timing)."""
+    e = {}
+    for name, value in events.items():
+        e[name] = Signal(Value.cast(value).shape(), name=f"acct_{name}")
+        m.d.sync += e[name].eq(value)
+    with m.If(e["lost"] != 0):
+        m.d.sync += status.overflow.eq(status.overflow + e["lost"])
+    # Later statements take precedence, so completion comes last.
+    with m.If(e["good"]):
+        m.d.sync += acc.eq(Mux(e["early"], 0, acc) + e["queued"])
+    with m.If(e["early"]):
+        m.d.sync += [status.frames.eq(status.frames + 1), status.count.eq(acc)]
+    with m.If(e["junk"]):
+        m.d.sync += status.dropped.eq(status.dropped + 1)
+    with m.If(e["new_junk"] | e["early"] | e["bad_eol"]):
+        m.d.sync += status.frame_errors.eq(status.frame_errors + 1 + (e["early"] & e["bad_eol"]))
+    with m.If(e["bad_eol"]):
+        m.d.sync += [status.dropped.eq(status.dropped + 1), acc.eq(0),
+                     status.frames.eq(status.frames + 1 + e["early"]),
+                     status.count.eq(Mux(e["early"], 0, acc))]
+    with m.If(e["last_px"]):
+        m.d.sync += [acc.eq(0), status.frames.eq(status.frames + 1 + e["early"]),
+                     status.count.eq(Mux(e["early"], 0, acc) + e["queued"])]
