@@ -169,40 +169,45 @@ class SSDGroup(wiring.Component):
         lane_ok = [Signal(name=f"lane_ok_{ln}") for ln in range(L)]
         m.d.comb += [ok.eq(((g4 << lane_shift) + ln) < NU) for ln, ok in enumerate(lane_ok)]
         lanes = [(ssd4[ln], lane_ok[ln], Const(ln, range(L))) for ln in range(L)]
-        lmin, lvalid, lidx = _argmin(m, lanes, "pass1")
         m.d.comb += [f_wr.data.eq(Cat(*ssd4)), f_wr.en.eq(done4)]
         with m.If(done4):
             m.d.sync += f_addr.eq(f_addr + 1)
-            with m.If(lvalid & (lmin < best)):
-                m.d.sync += [best.eq(lmin), bu.eq((g4 << lane_shift) | lidx), bv.eq(v4)]
+        # Stage 5: the lanes' minimum is registered before it meets the running minimum (timing).
+        done5, lmin, lvalid, lidx, v5, g5 = (delayed(f"pass1_{n}", val) for n, val in
+                                             zip(("done", "min", "valid", "index", "v", "g"),
+                                                 (done4, *_argmin(m, lanes, "pass1"), v4, g4)))
+        with m.If(done5 & lvalid & (lmin < best)):
+            m.d.sync += [best.eq(lmin), bu.eq((g5 << lane_shift) | lidx), bv.eq(v5)]
 
-        # Pass 2: the stored surface, one word (lanes SSDs) per cycle.
+        # Pass 2: the stored surface, one word (lanes SSDs) per cycle. Which lanes are the minimum's
+        # neighbours depends only on the position counters: it is decided in the cycle of the read,
+        # registered beside the read data (q1), and the lanes' minimum is registered once more (q2)
+        # before it meets `second` (timing).
         v2, g2 = Signal(range(NV)), Signal(range(G))
         reading = Signal()
-        q1_valid, q1_v, q1_g = delayed("q1_valid", reading), delayed("q1_v", v2), delayed("q1_g", g2)
+        q1_valid = delayed("q1_valid", reading)
         m.d.comb += f_wr.addr.eq(f_addr)
         m.d.comb += f_rd.addr.eq(f_addr)
         second = Signal(SSD_BITS)
         nb = {k: Signal(SSD_BITS, name=k) for k in NEIGHBOURS}
         cands = []
         for ln in range(L):
-            val = f_rd.data.word_select(ln, SSD_BITS)
             # Named signals: an Amaranth expression used several times is emitted once per use.
             du, dv = Signal(signed(8), name=f"du_{ln}"), Signal(signed(7), name=f"dv_{ln}")
-            ok, near = Signal(name=f"ok_{ln}"), Signal(name=f"near_{ln}")
-            u = (q1_g << lane_shift) + ln
-            m.d.comb += [
-                du.eq(Cat(u, Const(0, 1)).as_signed() - Cat(bu, Const(0, 1)).as_signed()),
-                dv.eq(Cat(q1_v, Const(0, 1)).as_signed() - Cat(bv, Const(0, 1)).as_signed()),
-                ok.eq(u < NU),
-                near.eq((du >= -1) & (du <= 1) & (dv >= -1) & (dv <= 1)),
-            ]
-            cands.append((val, ok & ~near, Const(0, 1)))
+            u = (g2 << lane_shift) + ln
+            m.d.comb += [du.eq(Cat(u, Const(0, 1)).as_signed() - Cat(bu, Const(0, 1)).as_signed()),
+                         dv.eq(Cat(v2, Const(0, 1)).as_signed() - Cat(bv, Const(0, 1)).as_signed())]
+            ok = delayed(f"ok_{ln}", u < NU)
+            far = delayed(f"far_{ln}", (du < -1) | (du > 1) | (dv < -1) | (dv > 1))
+            val = f_rd.data.word_select(ln, SSD_BITS)
+            cands.append((val, ok & far, Const(0, 1)))
             for k, (eu, ev) in NEIGHBOURS.items():
-                with m.If(q1_valid & ok & (du == eu) & (dv == ev)):
+                with m.If(q1_valid & delayed(f"at_{k}_{ln}", (u < NU) & (du == eu) & (dv == ev))):
                     m.d.sync += nb[k].eq(val)
-        smin, svalid, _ = _argmin(m, cands, "pass2")
-        with m.If(q1_valid & svalid & (smin < second)):
+        q2_valid = delayed("q2_valid", q1_valid)
+        smin, svalid, _ = (delayed(f"pass2_{n}", val) for n, val in zip(("min", "valid", "index"),
+                                                                         _argmin(m, cands, "pass2")))
+        with m.If(q2_valid & svalid & (smin < second)):
             m.d.sync += second.eq(smin)
 
         res = self.result
@@ -236,7 +241,7 @@ class SSDGroup(wiring.Component):
                             with m.If(v == NV - 1):
                                 m.d.sync += issuing.eq(0)
                 # The last SSDs leave stage 4 once the pipeline has drained.
-                with m.If(~issuing & ~s1[0] & ~s2[0] & ~s3_valid & ~done4):
+                with m.If(~issuing & ~s1[0] & ~s2[0] & ~s3_valid & ~done4 & ~done5):
                     m.d.sync += [reading.eq(1), f_addr.eq(0), v2.eq(0), g2.eq(0), second.eq(SSD_NONE)]
                     m.d.sync += [reg.eq(SSD_NONE) for reg in nb.values()]
                     m.next = "PASS2"
@@ -247,7 +252,7 @@ class SSDGroup(wiring.Component):
                         m.d.sync += [g2.eq(0), v2.eq(v2 + 1)]
                         with m.If(v2 == NV - 1):
                             m.d.sync += reading.eq(0)
-                with m.If(~reading & ~q1_valid):
+                with m.If(~reading & ~q1_valid & ~q2_valid):
                     m.d.sync += res.valid.eq(1)
                     m.next = "RESULT"
             with m.State("RESULT"):
