@@ -93,7 +93,8 @@ class HarrisResponse(wiring.Component):
             defined = defined & cell.valid
         # Nine-term sums in two stages (three row sums, then their sum): one adder tree of nine
         # 12-bit terms does not fit a 100 MHz cycle.
-        rows = {f"{k}{r}": sum(getattr(w.taps[r][c], k) for c in range(3)) for k in ("xx", "yy", "xy") for r in range(3)}
+        rows = {f"{k}{r}": sum(getattr(w.taps[r][c], k) for c in range(3))
+                for k in ("xx", "yy", "xy") for r in range(3)}
         s1 = p.stage(**rows, defined=defined, sof=w.sof, eol=w.eol)
         s2 = p.stage(**{f"s{k}": sum(getattr(s1, f"{k}{r}") for r in range(3)) >> spec.SUM_SHIFT
                         for k in ("xx", "yy", "xy")},

@@ -32,12 +32,14 @@ def _have_header(name):
     return any(d and (pathlib.Path(d) / name).exists() for d in dirs)
 
 
-def run(sim_name, core, factory, params, test_module, env=None, seed=None, extra_sources=()):
+def run(sim_name, core, factory, params, test_module, env=None, seed=None, extra_sources=(), wrap=None):
     """Simulate ``test_module``'s cocotb tests on ``factory(**params)`` under ``sim_name``.
 
     ``factory`` is ``"module:attr"``; ``env`` is passed to the cocotb process (tests read their
     configuration from ``HV_TEST``, a JSON object); ``extra_sources`` are hand-written Verilog files
-    the top level instantiates (``hdl/sim/``). Raises ``AssertionError`` when a test fails.
+    the top level instantiates (``hdl/sim/``); ``wrap``, a function of the core's Verilog returning
+    ``(top, verilog)``, makes a hand-built module around the core the top level (a board:
+    ``heliovision.hdl.sim.board``). Raises ``AssertionError`` when a test fails.
     Returns the wall time of the simulation alone (without conversion and build), in seconds.
     """
     from cocotb_tools.check_results import get_results
@@ -50,13 +52,20 @@ def run(sim_name, core, factory, params, test_module, env=None, seed=None, extra
         raise simulators.SimulatorMissing(
             "WAVES=1 under Verilator writes FST, which needs the LZ4 headers: apt install liblz4-dev")
     src = cache.verilog(core, factory, params)
-    build_dir = cache.root() / "sim" / sim.name / (src.stem + ("-waves" if waves else ""))
+    top, sources = core, [src]
+    if wrap:
+        top, text = wrap(src.read_text())
+        sources.append(src.with_name(f"{src.stem}-{top}.v"))
+        part = sources[-1].with_suffix(f".{os.getpid()}.tmp")     # workers may write it at once
+        part.write_text(text)
+        os.replace(part, sources[-1])
+    build_dir = cache.root() / "sim" / sim.name / (sources[-1].stem + ("-waves" if waves else ""))
     saved = {k: os.environ.get(k) for k in sim.env}
     os.environ.update(sim.env)
     try:
         runner = get_runner(sim.name)
         stamp = build_dir / "built-from.sha1"
-        sources = [src, *map(pathlib.Path, extra_sources)]
+        sources += map(pathlib.Path, extra_sources)
         digest = hashlib.sha1(b"".join(p.read_bytes() for p in sources) + str(sim).encode()).hexdigest()
         with cache.locked(build_dir / "build"):
             if not stamp.exists() or stamp.read_text() != digest:
@@ -65,14 +74,14 @@ def run(sim_name, core, factory, params, test_module, env=None, seed=None, extra
                 if sim.name == "verilator" and waves:
                     args.append("--trace-fst")
                 try:
-                    runner.build(sources=sources, hdl_toplevel=core, build_dir=build_dir,
+                    runner.build(sources=sources, hdl_toplevel=top, build_dir=build_dir,
                                  timescale=TIMESCALE, waves=waves, build_args=args,
                                  log_file=build_dir / "build.log")
                 except (SystemExit, RuntimeError) as exc:
                     raise AssertionError(f"building {src.name} for {sim} failed:\n"
                                          + _tail(build_dir / "build.log")) from exc
                 stamp.write_text(digest)
-        print(f"[heliovision] {core} ({src.name}) on {sim}, seed {seed}", file=sys.stderr)
+        print(f"[heliovision] {top} ({src.name}) on {sim}, seed {seed}", file=sys.stderr)
         extra = {"HV_TEST": json.dumps(env or {})}
         if str(ROOT) not in sys.path:               # cocotb passes sys.path on as PYTHONPATH
             sys.path.insert(0, str(ROOT))
@@ -80,7 +89,7 @@ def run(sim_name, core, factory, params, test_module, env=None, seed=None, extra
         log = build_dir / f"sim-{os.getpid()}.log"
         t0 = time.perf_counter()
         try:
-            runner.test(test_module=test_module, hdl_toplevel=core, hdl_toplevel_lang="verilog",
+            runner.test(test_module=test_module, hdl_toplevel=top, hdl_toplevel_lang="verilog",
                         build_dir=build_dir,
                         test_dir=build_dir, seed=seed, waves=waves, extra_env=extra,
                         timescale=TIMESCALE, results_xml=str(results), log_file=log)

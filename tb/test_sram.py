@@ -6,6 +6,8 @@ import pytest
 
 from heliovision.hdl.model.sram import port_reads
 from heliovision.hdl.sim import ZBT_SRAM
+from heliovision.hdl.sim.harness import SRAMBoardSystem
+from heliovision.hdl.zbt import ZBTBus
 from tb import runner
 
 ADDR_BITS = 16                  # the harness's model size in tests (the controller is the same)
@@ -72,11 +74,11 @@ async def _run(dut):
         lat[p] = np.array(cyc[f"{p}__resp"]) - read_at
     total = sum(int(getattr(dut, f"{p}_{k}").value) for p in "ab" for k in ("reads", "writes"))
     span_cycles = max(max(cyc["a__req"]), max(cyc["b__req"])) - min(cyc["a__req"][0], cyc["b__req"][0]) + 1
+    if cfg.get("board") and int(dut.sram_faults.value):
+        raise AssertionError(f"the ZBT part saw {int(dut.sram_faults.value)} bus fault(s): "
+                             "write data with x or z bits, or a second driver on DQ")
     report(tb, latency_setting=latency, accesses_per_cycle=total / span_cycles,
            **{f"{p}_read_latency_{s}": float(getattr(np, s)(lat[p])) for p in "ab" for s in ("mean", "max")})
-
-
-run_sram = cocotb.test()(_run)
 
 
 def check_round_robin(cycles, stalls):
@@ -98,9 +100,21 @@ def check_round_robin(cycles, stalls):
                                  f"{int(wait.sum())} cycles")
 
 
+run_sram = cocotb.test()(_run)
+
+
 def _sim(sim, **cfg):
     runner.run(sim, "sram_system", "heliovision.hdl.sim.harness:SRAMSystem", {"addr_bits": ADDR_BITS},
                "tb.test_sram", env={"span": 64, "writes": 0.5, "count": 600, **cfg}, extra_sources=[ZBT_SRAM])
+
+
+def _board(sim, factory="heliovision.hdl.sim.harness:SRAMBoardSystem", **cfg):
+    """The controller through the board wrapper (``hdl/zbt.py``) on the part's model with a shared bus."""
+    from heliovision.hdl.sim import ZBT_DEVICE, board
+
+    runner.run(sim, "sram_board_system", factory, {"addr_bits": ADDR_BITS}, "tb.test_sram",
+               env={"span": 64, "writes": 0.5, "count": 600, "latency": ZBTBus.LATENCY, "board": True, **cfg},
+               extra_sources=[ZBT_DEVICE], wrap=lambda v: board.with_zbt_device(v, "sram_board_system", ADDR_BITS))
 
 
 def test_model_applies_byte_enables_in_order():
@@ -132,3 +146,27 @@ def test_rtl_round_robin_serves_both_ports(sim):
 def test_scoreboard_catches_corrupted_read(sim):
     with pytest.raises(AssertionError, match="failed"):
         _sim(sim, pattern="none", latency=3, seed=56, corrupt=True)
+
+
+@pytest.mark.parametrize("pattern, writes", [("none", 0.5), ("random", 0.5), ("heavy", 0.2)])
+def test_rtl_board_shared_bus(sim, pattern, writes):
+    """Random reads and writes of both ports, back to back in any order, through the tristate bus:
+    every read right, and the part never sees undefined write data or a second driver."""
+    _board(sim, pattern=pattern, writes=writes, seed=60 + len(pattern))
+
+
+def test_rtl_board_catches_a_late_write(sim):
+    """Write data one cycle late on the bus: the part's writes take the wrong data, and the
+    scoreboard sees it (so the timing of the wrapper is what the test checks)."""
+    with pytest.raises(AssertionError, match="failed"):
+        _board(sim, factory="tb.test_sram:LateWriteBoard", pattern="none", seed=61)
+
+
+class _LateWriteBus(ZBTBus):
+    WRITE_DELAY = 3
+
+
+class LateWriteBoard(SRAMBoardSystem):
+    """The board with its write data one cycle late (a deliberately broken wrapper)."""
+
+    wrapper = _LateWriteBus

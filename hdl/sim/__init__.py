@@ -7,3 +7,5 @@ compile alongside the generated Verilog.
 import pathlib
 
 ZBT_SRAM = pathlib.Path(__file__).parent / "zbt_sram.v"
+#: The board-level part: a ZBT SRAM with one shared data bus (``heliovision.hdl.sim.board``).
+ZBT_DEVICE = pathlib.Path(__file__).parent / "zbt_device.v"

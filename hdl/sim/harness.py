@@ -1,10 +1,12 @@
 """The SRAM controller wired to the SRAM model, as one top level for simulation (``docs/sram.md``)."""
 
 from amaranth import ClockSignal, Instance, Module, Signal
-from amaranth.lib import wiring
+from amaranth.hdl import IOPort
+from amaranth.lib import io, wiring
 from amaranth.lib.wiring import In, Out, connect
 
 from heliovision.hdl.sram import ADDR_BITS, MAX_LATENCY, SRAMController, client_port
+from heliovision.hdl.zbt import PINS, ZBTBus
 
 
 class SRAMSystem(wiring.Component):
@@ -24,18 +26,45 @@ class SRAMSystem(wiring.Component):
 
     def elaborate(self, platform):
         m = Module()
-        m.submodules.ctrl = ctrl = SRAMController(self.addr_bits)
-        connect(m, wiring.flipped(self.a), ctrl.a)
-        connect(m, wiring.flipped(self.b), ctrl.b)
-        m.d.comb += [ctrl.latency.eq(self.latency), self.config_error.eq(ctrl.config_error)]
-        for name in ("a_reads", "a_writes", "a_stalls", "b_reads", "b_writes", "b_stalls"):
-            m.d.comb += getattr(self, name).eq(getattr(ctrl, name))
+        ctrl = self._controller(m)
         m.submodules.sram = Instance(
             "zbt_sram", p_ADDR_BITS=self.addr_bits, p_MAX_LATENCY=MAX_LATENCY,
             i_clk=ClockSignal(),
             i_latency=self.latency, i_req=ctrl.bus.req, i_we=ctrl.bus.we, i_addr=ctrl.bus.addr,
             i_be=ctrl.bus.be, i_wdata=ctrl.bus.wdata, o_rdata=ctrl.bus.rdata,
         )
+        return m
+
+    def _controller(self, m):
+        """The controller in ``m``, its client ports, latency and counters on this component's."""
+        m.submodules.ctrl = ctrl = SRAMController(self.addr_bits)
+        connect(m, wiring.flipped(self.a), ctrl.a)
+        connect(m, wiring.flipped(self.b), ctrl.b)
+        m.d.comb += [ctrl.latency.eq(self.latency), self.config_error.eq(ctrl.config_error)]
+        for name in ("a_reads", "a_writes", "a_stalls", "b_reads", "b_writes", "b_stalls"):
+            m.d.comb += getattr(self, name).eq(getattr(ctrl, name))
+        return ctrl
+
+
+class SRAMBoardSystem(SRAMSystem):
+    """:class:`heliovision.hdl.sram.SRAMController` on a board: its bus through
+    :class:`heliovision.hdl.zbt.ZBTBus` to the ``sram_*`` pins, which ``hdl/sim/board.py`` joins to the
+    part's model (``hdl/sim/zbt_device.v``, one shared data bus). Ports are :class:`SRAMSystem`'s; the
+    controller's ``latency`` must be ``ZBTBus.LATENCY``.
+    """
+
+    wrapper = ZBTBus
+
+    def elaborate(self, platform):
+        m = Module()
+        ctrl = self._controller(m)
+        pins = {}
+        for name, width in PINS.items():
+            low = name not in ("a", "dq")                 # active-low controls
+            port = IOPort(width or self.addr_bits, name=f"sram_{name}{'_n' if low else ''}")
+            pins[name] = io.SingleEndedPort(port, invert=low)
+        m.submodules.zbt = zbt = self.wrapper(pins, self.addr_bits)
+        connect(m, ctrl.bus, zbt.bus)
         return m
 
 
