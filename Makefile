@@ -12,12 +12,12 @@ CORES  ?=
 export PNR_SEEDS PNR_ALLOW_FAIL PNR_FORCE
 # Amaranth orders a module's clock-domain ports by Python's string hashing: a fixed seed gives the same
 # Verilog in every run, which make pnr's reuse of results (keyed by the Verilog) needs.
-synth pnr bench verilog: export PYTHONHASHSEED := 0
+synth pnr bench verilog ise: export PYTHONHASHSEED := 0
 
 export HV_SIM := $(SIM)
 export HV_WAVES := $(WAVES)
 
-.PHONY: venv test sim verilog lint bench synth pnr clean demo
+.PHONY: venv test sim verilog lint bench synth pnr clean demo ise
 
 $(VENV)/.installed: pyproject.toml
 	test -x $(VPY) || $(PYTHON) -m venv $(VENV)
@@ -51,6 +51,12 @@ demo: venv
 ## make verilog: build/verilog/<core>.v for every core
 verilog: venv
 	$(VENV)/bin/heliovision verilog --out build/verilog
+
+## make ise [PINS=constraints/helios_pins.toml]: the ISE build tree of the sensor on an XC4VFX60 board
+## (build/ise/: Verilog, project, UCF with the clock periods, build scripts); ISE itself is not needed
+PINS ?= constraints/helios_pins.toml
+ise: venv
+	$(VENV)/bin/heliovision ise --pins $(PINS) --out build/ise
 
 ## make lint: verilator --lint-only -Wall on every generated module, ruff on the Python
 lint: verilog

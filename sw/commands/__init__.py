@@ -7,6 +7,7 @@ same object for people. Bad input raises :class:`heliovision.sw.cli.CommandError
 
 COMMANDS = [
     "verilog",
+    "ise",
     "similarity",
     "calibrate",
     "features",
