@@ -7,8 +7,8 @@ Helios pin-out is not public, so pins left empty there are written into the UCF 
 """
 
 import pathlib
-import tomllib
 
+import tomllib
 from amaranth import ClockDomain, ClockSignal, Elaboratable, Instance, Module, ResetSignal
 from amaranth.build import Attrs, Clock, Pins, PinsN, Resource, Subsignal
 from amaranth.lib import io
@@ -68,7 +68,8 @@ def read_pins(path):
             value = entry.get(name)
             locs = [value] if isinstance(value, str) else value
             if not isinstance(locs, list) or len(locs) != width or not all(isinstance(v, str) for v in locs):
-                raise ValueError(f"{path}: [{section}] {name} must be {'a string' if width == 1 else f'{width} strings'}")
+                wanted = "a string" if width == 1 else f"{width} strings"
+                raise ValueError(f"{path}: [{section}] {name} must be {wanted}")
             pins[section][name] = [v.strip() for v in locs]
     return pins
 
