@@ -155,15 +155,15 @@ class Matcher(wiring.Component):
                 with m.Elif(skip_now):
                     m.d.sync += self.skipped.eq(self.skipped + 1)
                 with m.Elif(take_now):
-                    m.d.sync += [
-                        job.x.eq(x), job.y.eq(y), job.sx.eq(sx), job.sy.eq(sy),
-                        in_search.eq(0), row.eq(0), word.eq(0),
-                        row_addr.eq(t_base + (y - T_OFF) * WPR + ((x - T_OFF) >> 2)),
-                    ]
+                    m.d.sync += [job.x.eq(x), job.y.eq(y), job.sx.eq(sx), job.sy.eq(sy),
+                                 in_search.eq(0), row.eq(0), word.eq(0)]
                     m.next = "START"
                 with m.Elif((fifo.r_rdy & ~older & ~same) | (~fifo.r_rdy & (produced != 0) & ~produced[15])):
                     m.next = "DRAIN"
             with m.State("START"):
+                # From the registered job, not from the buffer's output: the multiply and the adds
+                # do not fit the cycle of the buffer read and its compares.
+                m.d.sync += row_addr.eq(t_base + (job.y - T_OFF) * WPR + ((job.x - T_OFF) >> 2))
                 m.next = "FETCH"
             with m.State("FETCH"):
                 last_word = Mux(in_search, WORDS_PER_ROW - 1, TEMPLATE_WORDS - 1)
