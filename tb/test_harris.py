@@ -9,6 +9,9 @@ import pytest
 from amaranth import Module
 from amaranth.lib import wiring
 from amaranth.lib.wiring import connect
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 
 from heliovision.hdl.model import harris as model
 from heliovision.hdl.model.pixel import split_frames
@@ -31,6 +34,80 @@ def test_model_widths_hold_on_extreme_input():
     corner[8:, 8:] = 255
     strength, defined = model.response(corner)
     assert strength.max() <= model.STRENGTH_MAX and defined[2:-2, 2:-2].all() and not defined[:2].any()
+
+
+def _spec_code(r):
+    """The strength code of one response, as docs/harris.md states it."""
+    if r <= 0:
+        return 0
+    if r < 512:
+        return r
+    n = r.bit_length()
+    return (n - 8) * 256 + ((r >> (n - 9)) & 255)
+
+
+def _spec_harris(img, threshold, nms, received=None):
+    """docs/harris.md transcribed pixel by pixel, in Python integers: the strength image and the
+    feature list ``[(x, y, strength)]`` in raster order. The independent oracle of the fast model."""
+    h, w = img.shape
+    arrived = h * w if received is None else received
+    pix = [[int(v) for v in row] for row in img]
+    prod = {}
+    for y in range(1, h - 1):
+        for x in range(1, w - 1):
+            if (y + 1) * w + x + 1 >= arrived:          # the window's last pixel never came
+                continue
+            gv = sum(pix[y + r - 1][x + 1] - pix[y + r - 1][x - 1] for r in range(3)) >> 2
+            gh = sum(pix[y - 1][x + c - 1] - pix[y + 1][x + c - 1] for c in range(3)) >> 2
+            prod[x, y] = ((gv * gv) >> 4, (gh * gh) >> 4, (gv * gh) >> 4)
+    strength = np.zeros((h, w), np.int64)
+    for y in range(2, h - 2):
+        for x in range(2, w - 2):
+            block = [prod.get((x + dx, y + dy)) for dy in (-1, 0, 1) for dx in (-1, 0, 1)]
+            if None in block:
+                continue
+            sxx, syy, sxy = (sum(p[i] for p in block) for i in range(3))
+            strength[y, x] = _spec_code(sxx * syy - sxy * sxy - ((sxx + syy) ** 2 >> 4))
+    feats = []
+    for y in range(3, h - 3):
+        for x in range(3, w - 3):
+            s = strength[y, x]
+            if s < max(threshold, 1):
+                continue
+            earlier = [strength[y - 1, x + d] for d in (-1, 0, 1)] + [strength[y, x - 1]]
+            later = [strength[y, x + 1]] + [strength[y + 1, x + d] for d in (-1, 0, 1)]
+            if not nms or (all(s > e for e in earlier) and all(s >= q for q in later)):
+                feats.append((x, y, int(s)))
+    return strength, feats
+
+
+@st.composite
+def _small_frames(draw):
+    h, w = draw(st.integers(7, 14)), draw(st.integers(7, 16))
+    # Few levels make plateaus (ties in the suppression) and saturated gradients likely.
+    levels = draw(st.sampled_from([st.integers(0, 255), st.sampled_from([0, 255]), st.sampled_from([0, 1, 2, 200])]))
+    frame = draw(arrays(np.uint8, (h, w), elements=levels))
+    received = draw(st.one_of(st.none(), st.integers(0, h * w)))
+    return frame, received
+
+
+@settings(max_examples=300, deadline=None)
+@given(case=_small_frames(), threshold=st.integers(0, 3000), nms=st.booleans())
+def test_model_equals_the_spec_transcribed_pixel_by_pixel(case, threshold, nms):
+    """The vectorised model (shifted slices, float exponents) against docs/harris.md written out per
+    pixel, on small frames with plateaus, saturation and frames cut short."""
+    frame, received = case
+    strength, feats = _spec_harris(frame, threshold, nms, received)
+    np.testing.assert_array_equal(model.response(frame, received)[0], strength)
+    got = model.features(frame, threshold, nms, received)
+    assert [tuple(int(v) for v in f) for f in got[["x", "y", "strength"]].tolist()] == feats
+
+
+def test_model_strength_code_equals_the_spec():
+    rng = np.random.default_rng(0)
+    powers = ((1 << np.arange(1, 52)) + np.array([[-1], [0], [1]])).ravel()     # around every bit length
+    r = np.concatenate([np.arange(-600, 5000), rng.integers(-(1 << 31), 1 << 31, 20_000), powers])
+    assert model.strength_code(r).tolist() == [_spec_code(int(v)) for v in r]
 
 
 def test_model_plateau_tie_rule():

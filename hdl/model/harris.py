@@ -1,8 +1,12 @@
-"""Golden model of ``heliovision.hdl.harris`` (spec: ``docs/harris.md``). Every constant is a bit-level rule."""
+"""Golden model of ``heliovision.hdl.harris`` (spec: ``docs/harris.md``). Every constant is a bit-level rule.
+
+The arithmetic is that of the spec, on whole images: 3×3 windows are shifted slices of a frame padded
+with zeros (the window generator's borders, ``docs/window.md``), the sums separable (exact integers).
+"""
 
 import numpy as np
 
-from heliovision.hdl.model.window import windows
+from heliovision.hdl.model.window import inside_mask
 
 GRAD_SHIFT = 2        # 11-bit Prewitt gradients → 9-bit, so that squares fit 16 bits
 PROD_SHIFT = 4        # 16-bit products → 12-bit (the paper's reduction)
@@ -17,34 +21,60 @@ DEFAULT_THRESHOLD = 768
 BORDER = 3            # features need gradient (1) + sum (1) + non-maximum-suppression (1) windows
 
 
-def gradients(taps):
-    """Eqs. (1) and (2) on ``(..., 3, 3)`` windows ``taps[r][c] = I(x-1+c, y-1+r)``: ``(gv, gh)``."""
-    t = taps.astype(np.int64)
-    gv = (t[..., :, 2] - t[..., :, 0]).sum(-1)      # right column minus left column
-    gh = (t[..., 0, :] - t[..., 2, :]).sum(-1)      # top row minus bottom row
-    return gv, gh
+def _pad(a):
+    """``a`` with one row and column of zeros around it (a 3×3 window's view of the border)."""
+    out = np.zeros((a.shape[0] + 2, a.shape[1] + 2), a.dtype)
+    out[1:-1, 1:-1] = a
+    return out
+
+
+def _box3(a):
+    """Sum of every 3×3 window of ``a`` (zero outside), exact in ``a``'s integer type."""
+    p = _pad(a)
+    rows = p[:-2] + p[1:-1] + p[2:]
+    return rows[:, :-2] + rows[:, 1:-1] + rows[:, 2:]
+
+
+def gradients(frame):
+    """Eqs. (1) and (2) where the 3×3 window lies in the frame: ``(gv, gh)``, int32 arrays of the
+    interior ``(H − 2, W − 2)`` (pixel ``(x, y)`` at ``[y − 1, x − 1]``).
+
+    ``gv`` is the right column of the window minus its left column, ``gh`` the top row minus the
+    bottom row.
+    """
+    f = np.asarray(frame).astype(np.int32)
+    cols = f[:-2] + f[1:-1] + f[2:]            # vertical 3-sums, (H − 2, W)
+    rows = f[:, :-2] + f[:, 1:-1] + f[:, 2:]   # horizontal 3-sums, (H, W − 2)
+    return cols[:, 2:] - cols[:, :-2], rows[:-2] - rows[2:]
 
 
 def products(frame, received=None):
-    """Per-pixel reduced gradient products ``(pxx, pyy, pxy, valid)`` of a uint8 frame."""
-    taps, inside = windows(frame, 3, received)
-    gv, gh = gradients(taps)
-    gv, gh = gv >> GRAD_SHIFT, gh >> GRAD_SHIFT
-    pxx, pyy, pxy = (gv * gv) >> PROD_SHIFT, (gh * gh) >> PROD_SHIFT, (gv * gh) >> PROD_SHIFT
-    return pxx * inside, pyy * inside, pxy * inside, inside
+    """Per-pixel reduced gradient products ``(pxx, pyy, pxy, valid)`` of a uint8 frame (0 where not
+    valid: the window leaves the frame or was not all received)."""
+    frame = np.asarray(frame)
+    valid = inside_mask(*frame.shape[:2], 3, received)
+    gv, gh = gradients(frame)
+    gv >>= GRAD_SHIFT
+    gh >>= GRAD_SHIFT
+    out = []
+    for p, q in ((gv, gv), (gh, gh), (gv, gh)):
+        full = np.zeros(frame.shape[:2], np.int32)
+        full[1:-1, 1:-1] = (p * q) >> PROD_SHIFT
+        out.append(full if received is None else full * valid)
+    return (*out, valid)
 
 
 def response(frame, received=None):
     """Per-pixel Harris strength (13-bit, 0 where not defined) and the mask where it is defined."""
     pxx, pyy, pxy, valid = products(frame, received)
-    stacked = np.stack([pxx, pyy, pxy, valid.astype(np.int64)], axis=-1)
-    taps, inside = windows(stacked, 3)
-    sxx, syy, sxy = (taps[..., k].sum(axis=(2, 3)) >> SUM_SHIFT for k in range(3))
-    defined = inside & taps[..., 3].all(axis=(2, 3)).astype(bool)   # all nine products defined
+    # int32 holds every step: sums ≤ 20,736 in magnitude, det and trace² below 2³¹ (the spec's widths).
+    sxx, syy, sxy = (_box3(p) >> SUM_SHIFT for p in (pxx, pyy, pxy))
+    # Defined where the sum window is inside the image and all nine of its products are defined.
+    defined = inside_mask(*valid.shape, 3) & (_box3(valid.astype(np.int8)) == 9)
     det = sxx * syy - sxy * sxy
     trace = sxx + syy
     r = det - ((trace * trace) >> K_SHIFT)
-    return np.where(defined, strength_code(r), 0), defined
+    return np.where(defined, strength_code(r), 0).astype(np.int32), defined
 
 
 def strength_code(r):
@@ -52,15 +82,17 @@ def strength_code(r):
 
     ``R ≤ 0`` gives 0; ``R < 512`` is itself; above, with ``n`` the bit length of R, the code is
     ``(n − 8) · 256`` plus the 8 bits after R's leading one (a floating-point code, exponent and
-    mantissa, so that ``code(a) ≤ code(b)`` whenever ``a ≤ b``).
+    mantissa, so that ``code(a) ≤ code(b)`` whenever ``a ≤ b``). Computed from R as a float64, which
+    holds every integer below 2⁵³ exactly (the datapath's responses are below 2³¹): ``frexp`` gives
+    ``R = m · 2ⁿ`` with ``½ ≤ m < 1``, so ``⌊512 · m⌋`` is R's leading nine bits.
     """
-    r = np.maximum(np.asarray(r, np.int64), 0)
-    n = np.zeros_like(r)
-    for k in range(40):
-        n = np.where(r >> k > 0, k + 1, n)
-    lead = MANTISSA_BITS + 1
-    high = ((n - MANTISSA_BITS) << MANTISSA_BITS) | ((r >> np.maximum(n - lead, 0)) & ((1 << MANTISSA_BITS) - 1))
-    return np.where(n <= lead, r, high)
+    r = np.asarray(r)
+    code = np.array(np.maximum(r, 0), np.int64)
+    high = code >= 2 << MANTISSA_BITS
+    m, n = np.frexp(code[high].astype(np.float64))
+    lead = (m * (2 << MANTISSA_BITS)).astype(np.int64)          # the leading 9 bits, 256..511
+    code[high] = ((n.astype(np.int64) - MANTISSA_BITS - 1) << MANTISSA_BITS) + lead
+    return code
 
 
 def response_floor(code):
@@ -76,21 +108,26 @@ def suppress(strength, threshold, nms=True):
 
     A feature is strictly greater than its neighbours that come earlier in raster order and at least
     equal to those that come later, so of a plateau exactly the first pixel in raster order wins.
-    Undefined responses are 0 and take part in the comparison as such.
+    Undefined responses are 0 and take part in the comparison as such. (Candidates lie ``BORDER``
+    from the edge, so all their neighbours are pixels of the frame: they are compared there only.)
     """
+    strength = np.asarray(strength)
     h, w = strength.shape
-    taps, _ = windows(strength, 3)
-    ys, xs = np.mgrid[0:h, 0:w]
-    ok = (xs >= BORDER) & (xs < w - BORDER) & (ys >= BORDER) & (ys < h - BORDER)
+    ok = np.zeros((h, w), bool)
+    ok[BORDER:h - BORDER, BORDER:w - BORDER] = True
     ok &= strength >= max(threshold, 1)
     if nms:
-        c = strength[..., None, None]
-        earlier = np.zeros((3, 3), bool)
-        earlier[0, :] = True
-        earlier[1, 0] = True
-        later = ~earlier
-        later[1, 1] = False
-        ok &= (c > taps)[..., earlier].all(-1) & (c >= taps)[..., later].all(-1)
+        flat = strength.ravel()
+        idx = np.flatnonzero(ok)
+        s = flat[idx]
+        keep = np.ones(len(idx), bool)
+        for dy in (-1, 0, 1):
+            for dx in (-1, 0, 1):
+                if dy or dx:
+                    n = flat[idx + (dy * w + dx)]
+                    # earlier in raster order: the row above, or the left one
+                    keep &= (s > n) if dy < 0 or (dy == 0 and dx < 0) else (s >= n)
+        ok.ravel()[idx[~keep]] = False
     return ok
 
 
@@ -101,4 +138,3 @@ def features(frame, threshold=DEFAULT_THRESHOLD, nms=True, received=None):
     out = np.zeros(len(xs), dtype=[("x", np.uint16), ("y", np.uint16), ("strength", np.uint16)])
     out["x"], out["y"], out["strength"] = xs, ys, strength[ys, xs]
     return out
-

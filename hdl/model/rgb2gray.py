@@ -7,9 +7,14 @@ WEIGHTS = (77, 150, 29)
 
 
 def rgb2gray(rgb):
-    """Convert an ``(..., 3)`` uint8 RGB array to uint8 luma, exactly as the RTL does."""
+    """Convert an ``(..., 3)`` uint8 RGB array to uint8 luma, exactly as the RTL does.
+
+    The sum is at most ``255 · 256 + 128 = 65,408``, so it is exact in uint16.
+    """
     rgb = np.asarray(rgb)
     if rgb.shape[-1:] != (3,) or rgb.dtype != np.uint8:
         raise ValueError(f"expected uint8 array of shape (..., 3), got {rgb.dtype} {rgb.shape}")
-    acc = rgb.astype(np.uint32) @ np.array(WEIGHTS, dtype=np.uint32)
-    return ((acc + 128) >> 8).astype(np.uint8)
+    acc = np.full(rgb.shape[:-1], 128, np.uint16)
+    for k, w in enumerate(WEIGHTS):
+        acc += rgb[..., k] * np.uint16(w)
+    return (acc >> 8).astype(np.uint8)

@@ -9,6 +9,18 @@ def window_latency(n, width):
     return h * width + h + 1
 
 
+def inside_mask(height, width, n, received=None):
+    """``inside[y, x]``: the N×N window centred on ``(x, y)`` lies in the image and every one of its
+    pixels is among the first ``received`` pixels of the frame (default: all)."""
+    h = n // 2
+    inside = np.zeros((height, width), bool)
+    inside[h:height - h, h:width - h] = True
+    if received is not None:
+        ys, xs = np.mgrid[0:height, 0:width]
+        inside &= (ys + h) * width + xs + h < received
+    return inside
+
+
 def windows(frame, n, received=None):
     """All N×N windows of an ``(H, W, ...)`` frame.
 
@@ -23,9 +35,4 @@ def windows(frame, n, received=None):
     padded[h:h + H, h:h + W] = frame
     view = np.lib.stride_tricks.sliding_window_view(padded, (n, n), axis=(0, 1))
     taps = np.moveaxis(view, (-2, -1), (2, 3))   # (H, W, n, n, ...)
-    ys, xs = np.mgrid[0:H, 0:W]
-    inside = (xs >= h) & (xs < W - h) & (ys >= h) & (ys < H - h)
-    if received is not None:
-        last_needed = (ys + h) * W + xs + h
-        inside &= last_needed < received
-    return taps, inside
+    return taps, inside_mask(H, W, n, received)
