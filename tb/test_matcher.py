@@ -7,6 +7,9 @@ software refinement that define it.
 
 import cv2
 import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 
 from heliovision.hdl.model import harris, matcher
 from heliovision.sw.subpixel import equiangular_offset, refine
@@ -38,23 +41,63 @@ def _inside_window(pairs, dx, dy, w, h):
             & (ty - matcher.T_OFF >= sy) & (ty + matcher.T - matcher.T_OFF <= sy + matcher.SH))
 
 
+def _spec_pair(a, b, x, y):
+    """docs/matcher.md written out for one feature whose template fits: the pair record as a dict,
+    from the SSD of every position summed in Python-width integers."""
+    h, w = a.shape
+    sx = max(0, min(x - 32, w - 64)) // 4 * 4
+    sy = max(0, min(y - 16, h - 32))
+    t = a[y - 4:y + 4, x - 4:x + 4].astype(int)
+    s = b[sy:sy + 32, sx:sx + 64].astype(int)
+    ssd = np.array([[int(((s[v:v + 8, u:u + 8] - t) ** 2).sum()) for u in range(57)] for v in range(25)])
+    v, u = divmod(int(ssd.argmin()), 57)              # the first minimum in raster order
+    near = (abs(np.arange(25)[:, None] - v) <= 1) & (abs(np.arange(57) - u) <= 1)
+    rec = {"x": x, "y": y, "x2": sx + u + 4, "y2": sy + v + 4, "ssd": ssd[v, u],
+           "second": np.where(near, matcher.SSD_NONE, ssd).min()}
+    for name, (du, dv) in matcher.NEIGHBOURS.items():
+        inside = 0 <= u + du < matcher.NU and 0 <= v + dv < matcher.NV
+        rec[name] = ssd[v + dv, u + du] if inside else matcher.SSD_NONE
+    return rec
+
+
 def test_model_equals_brute_force():
     a, b = _shifted_pair(3, -2, 1, 64, 96)
     feats = harris.features(a)[:40]
     pairs, _ = matcher.match(a, b, feats)
     for p in pairs[:40]:
-        x, y = int(p["x"]), int(p["y"])
-        sx, sy = (int(v) for v in matcher.search_origin(x, y, 96, 64))
-        t = a[y - 4:y + 4, x - 4:x + 4].astype(int)
-        s = b[sy:sy + 32, sx:sx + 64].astype(int)
-        ssd = np.array([[((s[v:v + 8, u:u + 8] - t) ** 2).sum() for u in range(57)] for v in range(25)])
-        v, u = divmod(int(ssd.argmin()), 57)
-        assert (p["x2"], p["y2"], p["ssd"]) == (sx + u + 4, sy + v + 4, ssd.min())
-        assert p["second"] == np.where((abs(np.arange(25)[:, None] - v) <= 1) & (abs(np.arange(57) - u) <= 1),
-                                       matcher.SSD_NONE, ssd).min()
-        for name, (du, dv) in matcher.NEIGHBOURS.items():
-            inside = 0 <= u + du < matcher.NU and 0 <= v + dv < matcher.NV
-            assert p[name] == (ssd[v + dv, u + du] if inside else matcher.SSD_NONE), name
+        exp = _spec_pair(a, b, int(p["x"]), int(p["y"]))
+        assert {k: int(p[k]) for k in exp} == exp
+
+
+@st.composite
+def _frame_pairs(draw):
+    h, w = draw(st.integers(32, 44)), draw(st.integers(64, 84))
+    # Few levels make equal SSDs (the tie rule) likely; full swing reaches the 22-bit maximum.
+    levels = draw(st.sampled_from([st.integers(0, 255), st.sampled_from([0, 255]), st.sampled_from([7, 8])]))
+    a = draw(arrays(np.uint8, (h, w), elements=levels))
+    b = np.roll(a, (draw(st.integers(-3, 3)), draw(st.integers(-3, 3))), (0, 1)) if draw(st.booleans()) \
+        else draw(arrays(np.uint8, (h, w), elements=levels))
+    n = draw(st.integers(0, 12))
+    xs = draw(arrays(np.int64, n, elements=st.integers(0, w - 1)))
+    ys = draw(arrays(np.int64, n, elements=st.integers(0, h - 1)))
+    return a, b, xs, ys
+
+
+@settings(max_examples=60, deadline=None)
+@given(case=_frame_pairs(), chunk=st.integers(1, 8))
+def test_model_equals_the_spec_on_random_frames(case, chunk):
+    """The fast model (correlation by OpenCV in float32, window squares, chunks) against the spec's
+    sum per position, on random frames with ties, borders, clamped search areas and skipped features."""
+    a, b, xs, ys = case
+    feats = np.zeros(len(xs), [("x", np.int64), ("y", np.int64)])
+    feats["x"], feats["y"] = xs, ys
+    pairs, skipped = matcher.match(a, b, feats, chunk=chunk)
+    h, w = a.shape
+    fits = [(x, y) for x, y in zip(xs.tolist(), ys.tolist()) if 4 <= x <= w - 4 and 4 <= y <= h - 4]
+    assert skipped == len(xs) - len(fits) and len(pairs) == len(fits)
+    for p, (x, y) in zip(pairs, fits):
+        exp = _spec_pair(a, b, x, y)
+        assert {k: int(p[k]) for k in exp} == exp
 
 
 def test_model_borders_and_skips():

@@ -39,23 +39,53 @@ def template_fits(x, y, width, height):
     return (x >= T_OFF) & (x + T - T_OFF <= width) & (y >= T_OFF) & (y + T - T_OFF <= height)
 
 
-def ssd_surfaces(frame_a, frame_b, x, y):
-    """SSD of every template position: ``(N, NV, NU)`` for features that fit (the caller checks)."""
-    a, b = np.asarray(frame_a, np.int32), np.asarray(frame_b, np.int32)
+def window_squares(frame):
+    """``Σ b²`` over every 8×8 window of a frame, by its top-left corner: ``(H − 7, W − 7)`` float64,
+    exact (``cv2.sqrBoxFilter`` in float64: integer sums far below 2⁵³)."""
+    import cv2
+
+    sums = cv2.sqrBoxFilter(np.asarray(frame, np.uint8), cv2.CV_64F, (T, T), anchor=(0, 0), normalize=False,
+                            borderType=cv2.BORDER_CONSTANT)
+    return sums[:1 - T, :1 - T]
+
+
+def _surfaces(frame_a, frame_b, x, y, squares):
+    """:func:`ssd_surfaces` as exact integers in float32 (``squares``: :func:`window_squares` of B,
+    as float32)."""
+    import cv2
+
+    a, b = np.asarray(frame_a), np.asarray(frame_b)
     h, w = a.shape
     sx, sy = search_origin(x, y, w, h)
     rows, cols = np.arange(T)[:, None], np.arange(T)[None, :]
-    tmpl = a[(y - T_OFF)[:, None, None] + rows, (x - T_OFF)[:, None, None] + cols]          # (N, 8, 8)
-    area = b[sy[:, None, None] + np.arange(SH)[:, None], sx[:, None, None] + np.arange(SW)[None, :]]
-    ssd = np.zeros((len(x), NV, NU), np.int32)      # < 2²² always
-    for r in range(T):                              # one template pixel at a time, all positions
-        for c in range(T):
-            d = area[:, r:r + NV, c:c + NU] - tmpl[:, r, c, None, None]
-            ssd += d * d
-    return ssd, sx, sy
+    tmpl = a[(y - T_OFF)[:, None, None] + rows, (x - T_OFF)[:, None, None] + cols].astype(np.float32)
+    kernels = -2 * tmpl                                   # filter2D computes Σ kernel·s + delta
+    deltas = (tmpl * tmpl).sum(axis=(1, 2)).tolist()      # Σ t²
+    bf = b.astype(np.float32)
+    out = np.empty((len(x), SH, SW), np.float32)
+    for k, (sxk, syk, dk) in enumerate(zip(sx.tolist(), sy.tolist(), deltas)):
+        cv2.filter2D(bf[syk:syk + SH, sxk:sxk + SW], cv2.CV_32F, kernels[k], dst=out[k], anchor=(0, 0),
+                     delta=dk, borderType=cv2.BORDER_CONSTANT)
+    return out[:, :NV, :NU] + np.lib.stride_tricks.sliding_window_view(squares, (NV, NU))[sy, sx], sx, sy
 
 
-def match(frame_a, frame_b, features, chunk=256):
+def ssd_surfaces(frame_a, frame_b, x, y):
+    """SSD of every template position: ``(N, NV, NU)`` int32 for features that fit (the caller checks),
+    with the search origins ``(sx, sy)``.
+
+    ``SSD = Σ t² − 2 Σ t·s + Σ s²``, each term exact: ``Σ s²`` from :func:`window_squares` of frame
+    B, ``Σ t² − 2 Σ t·s`` per feature by ``cv2.filter2D`` in float32 (kernel ``−2t``, ``delta`` Σ t²).
+    Every product, partial sum and result is an integer of magnitude below ``2 · 64 · 255² < 2²⁴``,
+    so float32 holds them exactly in any order of summation; OpenCV filters with kernels this small
+    directly (the DFT is for kernels of about 11 × 11 and more). ``tb/test_matcher.py`` checks the
+    surfaces against the spec's sum on random frames.
+    """
+    x, y = np.asarray(x, np.int64), np.asarray(y, np.int64)
+    ssd, sx, sy = _surfaces(frame_a, frame_b, x, y, window_squares(frame_b).astype(np.float32))
+    return ssd.astype(np.int32), sx, sy
+
+
+def match(frame_a, frame_b, features, chunk=1024):
     """Pairs of the features of ``frame_a`` (structured, fields ``x``, ``y``) in ``frame_b``.
 
     Returns ``(pairs, skipped)``: a :data:`PAIR_DTYPE` array in feature order and the number of
@@ -68,22 +98,23 @@ def match(frame_a, frame_b, features, chunk=256):
     fits = template_fits(x, y, w, h)
     x, y = x[fits], y[fits]
     out = np.zeros(len(x), PAIR_DTYPE)
+    squares = window_squares(frame_b).astype(np.float32)
     for lo in range(0, len(x), chunk):
         xs, ys = x[lo:lo + chunk], y[lo:lo + chunk]
-        ssd, sx, sy = ssd_surfaces(frame_a, frame_b, xs, ys)
+        ssd, sx, sy = _surfaces(frame_a, frame_b, xs, ys, squares)
         n = len(xs)
-        flat = ssd.reshape(n, -1)
-        best = flat.argmin(axis=1)                    # argmin returns the first of equal minima
-        v, u = np.divmod(best, NU)
         k = np.arange(n)
-        padded = np.pad(ssd, ((0, 0), (1, 1), (1, 1)), constant_values=SSD_NONE)
-        near = (np.abs(np.arange(NV)[None, :, None] - v[:, None, None]) <= 1) & \
-               (np.abs(np.arange(NU)[None, None, :] - u[:, None, None]) <= 1)
+        best = ssd.reshape(n, -1).argmin(axis=1)        # argmin returns the first of equal minima
+        v, u = np.divmod(best, NU)
         o = out[lo:lo + chunk]
         o["x"], o["y"] = xs, ys
         o["x2"], o["y2"] = sx + u + T_OFF, sy + v + T_OFF
-        o["ssd"] = flat[k, best]
-        o["second"] = np.where(near, SSD_NONE, ssd).reshape(n, -1).min(axis=1)
+        o["ssd"] = ssd[k, v, u]
         for name, (du, dv) in NEIGHBOURS.items():
-            o[name] = padded[k, v + 1 + dv, u + 1 + du]
+            inside = (u + du >= 0) & (u + du < NU) & (v + dv >= 0) & (v + dv < NV)
+            o[name] = np.where(inside, ssd[k, np.clip(v + dv, 0, NV - 1), np.clip(u + du, 0, NU - 1)], SSD_NONE)
+        for dv in (-1, 0, 1):                           # blank the 3×3 neighbourhood for `second`
+            for du in (-1, 0, 1):
+                ssd[k, np.clip(v + dv, 0, NV - 1), np.clip(u + du, 0, NU - 1)] = SSD_NONE
+        o["second"] = ssd.reshape(n, -1).min(axis=1)
     return out, int((~fits).sum())
