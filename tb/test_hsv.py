@@ -4,7 +4,7 @@ import cv2
 import numpy as np
 import pytest
 
-from heliovision.hdl.model.hsv import HUE_TABLE, SAT_TABLE, SHIFT, hue_numerator, rgb2hsv
+from heliovision.hdl.model.hsv import HUE_TABLE, SAT_TABLE, SHIFT, hue_numerator, rgb2hsv, rgb2hsv_arithmetic
 from heliovision.hdl.model.pixel import frame_to_transfers
 from tb import images, runner
 from tb.scoreboard import compare_frames
@@ -17,8 +17,10 @@ def every_colour():
 
 
 def test_model_equals_opencv_on_every_colour():
+    """The spec's datapath step by step (``rgb2hsv_arithmetic``) equals OpenCV's 8-bit conversion on
+    every colour, so the model may compute it that way (``rgb2hsv``); both are checked."""
     rgb = every_colour()
-    ours = rgb2hsv(rgb)
+    ours = rgb2hsv_arithmetic(rgb)
     ref = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV_FULL)
     # The documented tolerance is 0: the same reciprocal tables and rounding as OpenCV's 8-bit path.
     for c, name in enumerate("HSV"):
@@ -26,6 +28,9 @@ def test_model_equals_opencv_on_every_colour():
         if c == 0:
             diff = (diff + 128) % 256 - 128          # hue is circular
         assert np.abs(diff).max() == 0, f"{name} differs from OpenCV on {np.count_nonzero(diff)} colours"
+    assert np.array_equal(rgb2hsv(rgb), ours)
+    assert np.array_equal(rgb2hsv(rgb[:5, :7].reshape(7, 5, 3)[None]), ours[:5, :7].reshape(7, 5, 3)[None])
+    assert np.array_equal(rgb2hsv(rgb[0, :9]), ours[0, :9]) and rgb2hsv(rgb[:0]).shape == (0, 4096, 3)
 
 
 def test_model_known_values_and_tables():
@@ -100,6 +105,7 @@ def test_model_rounds_every_tie_up():
     assert len(set(zip(v[0::2], d[0::2]))) == len(s_ties) and len(set(zip(n[1::2], d[1::2]))) == len(h_ties)
     # A tie is k + 1/2 exactly: up is k + 1, with k the floor (towards -inf for negative hues).
     hsv = rgb2hsv(rgb).astype(np.int64)
+    assert np.array_equal(hsv, rgb2hsv_arithmetic(rgb))
     assert (hsv[s_tie, 1] == (s_num[s_tie] >> SHIFT) + 1).all()
     assert (hsv[h_tie, 0] == ((h_num[h_tie] >> SHIFT) + 1) % 256).all()
 

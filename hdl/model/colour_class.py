@@ -61,11 +61,30 @@ def in_class(hsv, row):
     return hue & (s >= s_lo) & (s <= s_hi) & (v >= v_lo) & (v <= v_hi)
 
 
-def classify(hsv, table, enable):
-    """uint8 class mask of ``(..., 3)`` HSV pixels: bit k set when class k is enabled and matches."""
-    hsv = np.asarray(hsv)
-    mask = np.zeros(hsv.shape[:-1], np.uint8)
+def channel_tables(table, enable):
+    """Per channel H, S, V a 256-entry uint8 table: bit k of entry x set when class k is enabled and
+    x passes its bounds on that channel (:func:`in_class` on the 256 values of one channel)."""
+    x = np.arange(256)
+    out = np.zeros((3, 256), np.uint8)
     for k in range(MAX_CLASSES):
         if enable >> k & 1:
-            mask |= in_class(hsv, table[k]).astype(np.uint8) << k
-    return mask
+            h_lo, h_hi, s_lo, s_hi, v_lo, v_hi = (int(b) for b in table[k])
+            hue = ((x >= h_lo) & (x <= h_hi)) if h_lo <= h_hi else ((x >= h_lo) | (x <= h_hi))
+            for c, ok in enumerate((hue, (x >= s_lo) & (x <= s_hi), (x >= v_lo) & (x <= v_hi))):
+                out[c] |= ok.astype(np.uint8) << k
+    return out
+
+
+def classify(hsv, table, enable):
+    """uint8 class mask of ``(..., 3)`` HSV pixels (0..255): bit k set when class k is enabled and matches.
+
+    A class is the AND of one condition per channel, so the mask is the AND of three table look-ups
+    (:func:`channel_tables`).
+    """
+    hsv = np.asarray(hsv)
+    if hsv.dtype != np.uint8:
+        if hsv.size and (hsv.min() < 0 or hsv.max() > 255):
+            raise ValueError("HSV pixels must lie in 0..255")
+        hsv = hsv.astype(np.uint8)
+    lut = channel_tables(table, enable)
+    return lut[0][hsv[..., 0]] & lut[1][hsv[..., 1]] & lut[2][hsv[..., 2]]

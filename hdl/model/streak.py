@@ -33,11 +33,17 @@ def streaks(mask, received=None, classes=8):
     mask = np.asarray(mask)
     H, W = mask.shape
     n = H * W if received is None else received
-    flat = mask.reshape(-1).astype(np.int64)
-    idx = np.arange(H * W)
-    flat = np.where(idx < n, flat, 0)
-    parts = []
+    flat = mask.reshape(-1)
+    if flat.dtype.kind not in "ui":
+        flat = flat.astype(np.int64)
+    if n < H * W:
+        flat = flat.copy()
+        flat[max(n, 0):] = 0
+    parts = [np.zeros(0, STREAK_DTYPE)]
+    present = int(np.bitwise_or.reduce(flat)) if len(flat) else 0
     for k in range(classes):
+        if not present >> k & 1:
+            continue                    # no pixel of class k: no run
         rec = streaks_from_mask(((flat >> k) & 1).reshape(H, W), k)
         end = rec["row"].astype(np.int64) * W + rec["last"]
         seen = (end < n - 1) | ((end == n - 1) & (rec["last"] == W - 1))
