@@ -9,12 +9,16 @@ Internally a point is the complex number ``x + iy`` and a similarity is ``z' = a
 ``a = s·e^{iθ}``, ``b = Tx + i·Ty``; two correspondences determine ``a`` and ``b`` exactly.
 """
 
+import cmath
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 # Points closer than this (pixels) count as coincident: a hypothesis through them is undefined.
 COINCIDENT_PX = 1e-9
+#: Hypotheses in the first batch; later batches hold as many as were drawn before, up to ``batch``.
+FIRST_BATCH = 8
 
 
 @dataclass(frozen=True)
@@ -33,7 +37,7 @@ class Similarity:
     @classmethod
     def from_complex(cls, a, b):
         """The similarity ``z' = a·z + b``."""
-        return cls(float(abs(a)), float(np.angle(a)), float(b.real), float(b.imag))
+        return cls(float(abs(a)), cmath.phase(a), float(b.real), float(b.imag))
 
     @property
     def rotation_deg(self):
@@ -94,9 +98,7 @@ def _as_points(name, value):
         raise ValueError(f"{name} must be an (N, 2) array of numbers: {exc}") from None
     if arr.ndim != 2 or arr.shape[1] != 2:
         raise ValueError(f"{name} must have shape (N, 2), got {arr.shape}")
-    z = np.empty(len(arr), complex)
-    z.real, z.imag = arr[:, 0], arr[:, 1]  # no arithmetic: inf must not turn into nan warnings
-    return z
+    return arr
 
 
 def two_point_similarity(p0, p1, q0, q1):
@@ -115,12 +117,16 @@ def least_squares_similarity(src, dst):
 
     Returns ``(a, b)``; ``a`` is NaN when the source points all coincide.
     """
+    src, dst = np.asarray(src, complex), np.asarray(dst, complex)
+    if len(src) == 0:
+        return complex(np.nan), complex(np.nan)
     ms, md = src.mean(), dst.mean()
-    cs = src - ms
-    den = np.sum(np.abs(cs) ** 2)
+    cx, cy = src.real - ms.real, src.imag - ms.imag
+    dx, dy = dst.real - md.real, dst.imag - md.imag
+    den = cx @ cx + cy @ cy
     if den <= COINCIDENT_PX**2:
         return complex(np.nan), complex(np.nan)
-    a = np.sum(np.conj(cs) * (dst - md)) / den
+    a = complex(cx @ dx + cy @ dy, cx @ dy - cy @ dx) / den      # Σ conj(p − p̄)(q − q̄) / Σ |p − p̄|²
     return a, md - a * ms
 
 
@@ -135,7 +141,7 @@ def required_iterations(inlier_ratio, confidence):
         return 1
     if w2 <= 0.0:
         return np.inf
-    return int(np.ceil(np.log1p(-confidence) / np.log1p(-w2)))
+    return int(math.ceil(math.log1p(-confidence) / math.log1p(-w2)))
 
 
 def estimate_similarity(
@@ -182,8 +188,9 @@ def estimate_similarity(
     seed : int or numpy.random.Generator
         Seed of the hypothesis sampling; equal seeds give equal results.
     batch : int
-        Hypotheses scored together (speed only; results depend on it only through early stopping);
-        capped so that a batch scores at most about a million point transfers.
+        The most hypotheses scored together: the first batch holds ``FIRST_BATCH``, each later one as
+        many as were drawn before, up to ``batch`` (capped so that a batch scores at most about a
+        million point transfers). Batch sizes change which hypotheses a seed draws, not the rule.
 
     Returns
     -------
@@ -197,10 +204,10 @@ def estimate_similarity(
     ValueError
         For arrays that are not ``(N, 2)`` numbers, different lengths, or bad parameters.
     """
-    src_z, dst_z = _as_points("src", src), _as_points("dst", dst)
-    n = len(src_z)
-    if len(dst_z) != n:
-        raise ValueError(f"src and dst differ in length ({n} vs {len(dst_z)})")
+    src, dst = _as_points("src", src), _as_points("dst", dst)
+    n = len(src)
+    if len(dst) != n:
+        raise ValueError(f"src and dst differ in length ({n} vs {len(dst)})")
     if not threshold > 0:
         raise ValueError(f"threshold must be > 0, got {threshold}")
     if int(iterations) != iterations or iterations < 1:
@@ -216,47 +223,46 @@ def estimate_similarity(
     given = n
     if n < 2:
         return _invalid("fewer than two correspondences", n)
-    if not (np.all(np.isfinite(src_z)) and np.all(np.isfinite(dst_z))):
+    cols = np.empty((4, n))                      # x, y, x', y' in rows: reductions run along N
+    cols[:2], cols[2:] = src.T, dst.T
+    high, low = cols.max(axis=1).tolist(), cols.min(axis=1).tolist()
+    if not all(map(math.isfinite, high + low)):  # a NaN or an infinity reaches the maximum or minimum
         return _invalid("non-finite coordinates", n)
-    if np.ptp(src_z.real) + np.ptp(src_z.imag) <= COINCIDENT_PX or (
-        np.ptp(dst_z.real) + np.ptp(dst_z.imag) <= COINCIDENT_PX
-    ):
+    if (high[0] - low[0]) + (high[1] - low[1]) <= COINCIDENT_PX or \
+            (high[2] - low[2]) + (high[3] - low[3]) <= COINCIDENT_PX:
         return _invalid("coincident points: fewer than two distinct points", n)
 
-    # Vote over distinct correspondences; `back` maps them onto the rows as given.
-    rows = np.ascontiguousarray(np.stack([src_z.real, src_z.imag, dst_z.real, dst_z.imag], axis=1))
-    _, first, back = np.unique(rows.view(np.dtype((np.void, rows.dtype.itemsize * 4))).ravel(),
-                               return_index=True, return_inverse=True)
-    order = np.sort(first)
-    rank = np.empty(len(first), int)
-    rank[np.argsort(first)] = np.arange(len(first))
-    back = rank[back.ravel()]
-    src_z, dst_z = src_z[order], dst_z[order]
-    n = len(src_z)
+    # Vote over distinct correspondences; `back` maps them onto the rows as given (None: the same).
+    cols, back = _distinct(cols)
+    n = cols.shape[1]
     if n < 2:
         return _invalid("fewer than two distinct correspondences", given)
-    need = min(n, max(min_inliers, int(np.ceil(min_ratio * n))))
+    need = min(n, max(min_inliers, math.ceil(min_ratio * n)))
     batch = min(int(batch), max(1, (1 << 20) // n))
 
     rng = np.random.default_rng(seed)
     thr2 = float(threshold) ** 2
+    # Everything is computed on centred points (a is the same, b moves by a·p̄ − q̄): squared errors
+    # are then sums of terms of the size of the spread squared, which cancel on small numbers.
+    centre = cols.mean(axis=1)
+    cen = cols - centre[:, None]
+    zc, wc = complex(centre[0], centre[1]), complex(centre[2], centre[3])
+    terms = _error_terms(cen)
     best_votes, best_ab, drawn, budget = -1, None, 0, int(iterations)
     while drawn < budget:
-        m = min(batch, budget - drawn)
+        # Batches grow from FIRST_BATCH: an easy pair stops after a few hypotheses, a hard one
+        # soon scores `batch` at a time.
+        m = min(batch, max(FIRST_BATCH, drawn), budget - drawn)
         i = rng.integers(0, n, m)
         j = (i + rng.integers(1, n, m)) % n  # j != i
         drawn += m
-        a, b = two_point_similarity(src_z[i], src_z[j], dst_z[i], dst_z[j])
-        # Samples closer together than the threshold define no usable rotation or scale.
-        ok = np.isfinite(a) & (np.abs(a) > COINCIDENT_PX) & (np.abs(src_z[j] - src_z[i]) > threshold)
-        if not ok.any():
+        hyps = _hypotheses(cen[:, np.concatenate([i, j])].tolist(), m, threshold)
+        if not hyps:
             continue
-        a, b = a[ok], b[ok]
-        err = a[:, None] * src_z[None, :] + b[:, None] - dst_z[None, :]
-        votes = np.count_nonzero(err.real**2 + err.imag**2 <= thr2, axis=1)
+        votes = np.count_nonzero(_error_coefficients(hyps) @ terms <= thr2, axis=1)
         k = int(np.argmax(votes))
         if votes[k] > best_votes:
-            best_votes, best_ab = int(votes[k]), (a[k], b[k])
+            best_votes, best_ab = int(votes[k]), hyps[k]
             if adaptive:
                 budget = int(min(iterations, max(drawn, required_iterations(best_votes / n, confidence))))
     if best_ab is None:
@@ -265,21 +271,117 @@ def estimate_similarity(
         return _invalid(f"no consensus: best hypothesis has {best_votes} of {n} votes, {need} needed",
                         given, drawn)
 
-    a, b = best_ab
-    inliers = _inliers(a, b, src_z, dst_z, thr2)
+    a, b = best_ab                               # centred: w − q̄ = a·(z − p̄) + b
+    inliers = _squared_errors(a, b, terms) <= thr2
     for _ in range(2 if refine else 0):
-        a2, b2 = least_squares_similarity(src_z[inliers], dst_z[inliers])
-        if not np.isfinite(a2) or abs(a2) <= COINCIDENT_PX:
+        a2, b2 = _least_squares(terms, inliers)
+        if not math.isfinite(abs(a2)) or abs(a2) <= COINCIDENT_PX:
             break
-        new = _inliers(a2, b2, src_z, dst_z, thr2)
-        if new.sum() < max(2, need):
+        new = _squared_errors(a2, b2, terms) <= thr2
+        if np.count_nonzero(new) < max(2, need):
             break
+        same = np.array_equal(new, inliers)
         a, b, inliers = a2, b2, new
-    err = a * src_z[inliers] + b - dst_z[inliers]
-    rms = float(np.sqrt(np.mean(np.abs(err) ** 2)))
-    return SimilarityResult(True, "ok", Similarity.from_complex(a, b), inliers[back], given, rms, drawn)
+        if same:
+            break                                # the same inliers give the same least squares again
+    rms = _rms(a, b, terms, inliers)
+    return SimilarityResult(True, "ok", Similarity.from_complex(a, b - a * zc + wc),
+                            inliers if back is None else inliers[back], given, rms, drawn)
 
 
-def _inliers(a, b, src_z, dst_z, thr2):
-    err = a * src_z + b - dst_z
-    return err.real**2 + err.imag**2 <= thr2
+def _hypotheses(samples, m, threshold):
+    """The two-point similarities ``(a, b)`` (complex) of ``m`` sample pairs; ``samples`` holds the
+    rows x, y, x', y' of the first points then of the second points (lists of 2m numbers). Pairs
+    whose source points are closer than the threshold, or whose ``|a|`` is at most COINCIDENT_PX,
+    give none. Plain Python: a batch is a few dozen pairs, where numpy costs more per call than the
+    arithmetic."""
+    x, y, u, v = samples
+    out = []
+    for k in range(m):
+        p0, p1 = complex(x[k], y[k]), complex(x[m + k], y[m + k])
+        q0, q1 = complex(u[k], v[k]), complex(u[m + k], v[m + k])
+        dp = p1 - p0
+        if abs(dp) <= threshold:
+            continue                     # no usable rotation or scale from points this close
+        a = (q1 - q0) / dp
+        if math.isfinite(abs(a)) and abs(a) > COINCIDENT_PX:
+            out.append((a, q0 - a * p0))
+    return out
+
+
+def _error_terms(cols):
+    """``(9, N)`` per correspondence ``z → w`` (``cols``: x, y, x', y'): |z|², |w|², x, y, x', y',
+    Re(z·conj(w)), Im(z·conj(w)) and 1, the terms of which every hypothesis's squared transfer error
+    is a linear combination (:func:`_error_coefficients`), and its error itself (:func:`_rms`)."""
+    x, y, u, v = cols
+    out = np.empty((9, cols.shape[1]))
+    sq = cols * cols
+    out[0] = sq[0] + sq[1]
+    out[1] = sq[2] + sq[3]
+    out[2:6] = cols
+    out[6] = x * u + y * v
+    out[7] = y * u - x * v
+    out[8] = 1.0
+    return out
+
+
+def _coefficients(a, b):
+    """The row of :func:`_error_coefficients` for one hypothesis."""
+    c = a * b.conjugate()
+    return [a.real * a.real + a.imag * a.imag, 1.0, 2 * c.real, -2 * c.imag, -2 * b.real, -2 * b.imag,
+            -2 * a.real, 2 * a.imag, b.real * b.real + b.imag * b.imag]
+
+
+def _error_coefficients(hyps):
+    """``(M, 9)`` coefficients of hypotheses ``z' = a·z + b``: with :func:`_error_terms`,
+    ``|a·z + b − w|² = |a|²|z|² + |w|² + 2 Re(a·conj(b)·z) − 2 Re(b·conj(w)) − 2 Re(a·z·conj(w)) + |b|²``.
+    """
+    return np.array([_coefficients(a, b) for a, b in hyps])
+
+
+def _squared_errors(a, b, terms):
+    """``|a·z + b − w|²`` of one hypothesis over every correspondence (:func:`_error_terms`)."""
+    return np.array(_coefficients(a, b)) @ terms
+
+
+def _rms(a, b, terms, mask):
+    """RMS transfer error over ``mask``, from the error vectors themselves (the expansion of
+    :func:`_squared_errors` rounds to about 1e-10 px², which would show in a tiny RMS)."""
+    rows = np.array([[0, 0, a.real, -a.imag, -1, 0, 0, 0, b.real], [0, 0, a.imag, a.real, 0, -1, 0, 0, b.imag]])
+    e = rows @ terms
+    e *= e
+    return math.sqrt(float((e @ mask).sum()) / np.count_nonzero(mask))
+
+
+def _least_squares(terms, mask):
+    """:func:`least_squares_similarity` of the correspondences in ``mask``, from sums of
+    :func:`_error_terms`: ``a = Σ conj(p − p̄)(q − q̄) / Σ |p − p̄|²``."""
+    count = float(np.count_nonzero(mask))
+    if count == 0:
+        return complex(np.nan), complex(np.nan)
+    zz, _, sx, sy, su, sv, re, im, _ = (terms @ mask).tolist()
+    sz, sw = complex(sx, sy), complex(su, sv)
+    den = zz - (sx * sx + sy * sy) / count
+    if den <= COINCIDENT_PX**2:
+        return complex(np.nan), complex(np.nan)
+    a = (complex(re, -im) - sz.conjugate() * sw / count) / den
+    return a, (sw - a * sz) / count
+
+
+def _distinct(cols):
+    """The distinct correspondences of ``cols`` (``(4, N)``: x, y, x', y') in order of first
+    appearance, and per row as given the index of its distinct one: ``(cols, back)``, ``back`` None
+    when every row is distinct. Rows are equal when their bytes are."""
+    # Equal rows have equal source points, so equal x and equal keys: when no two of them are equal
+    # (the usual case) every row is distinct and no sort of whole rows is needed.
+    for key in (cols[0], cols[0] * 1.6180339887498949 + cols[1]):
+        key = np.sort(key)
+        if not (key[1:] == key[:-1]).any():
+            return cols, None
+    rows = np.ascontiguousarray(cols.T)
+    _, first, back = np.unique(rows.view(np.dtype((np.void, rows.dtype.itemsize * 4))).ravel(),
+                               return_index=True, return_inverse=True)
+    order = np.sort(first)
+    rank = np.empty(len(first), int)
+    rank[np.argsort(first)] = np.arange(len(first))
+    return cols[:, order], rank[back.ravel()]
