@@ -86,5 +86,12 @@ def classify(hsv, table, enable):
         if hsv.size and (hsv.min() < 0 or hsv.max() > 255):
             raise ValueError("HSV pixels must lie in 0..255")
         hsv = hsv.astype(np.uint8)
+    import cv2
+
     lut = channel_tables(table, enable)
-    return lut[0][hsv[..., 0]] & lut[1][hsv[..., 1]] & lut[2][hsv[..., 2]]
+    if hsv.size == 0:
+        return np.zeros(hsv.shape[:-1], np.uint8)
+    # cv2.LUT maps each channel through its own table; the mask is the AND of the three.
+    image = np.ascontiguousarray(hsv if hsv.ndim == 3 else hsv.reshape(-1, 1, 3))
+    h, s, v = cv2.split(cv2.LUT(image, np.ascontiguousarray(lut.T[None])))
+    return cv2.bitwise_and(cv2.bitwise_and(h, s), v).reshape(hsv.shape[:-1])
