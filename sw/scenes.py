@@ -147,7 +147,7 @@ def render(texture, view, camera=None, width=WIDTH, height=HEIGHT, frame_index=0
     src = texture
     if minify > 1.05:       # pre-filter the ground so that the view does not alias
         sigma = 0.5 * np.sqrt(minify**2 - 1)
-        src = cv2.GaussianBlur(texture, (0, 0), sigma)
+        src, m = _blurred_window(texture, m, sigma, width, height)
     img = cv2.warpAffine(src, m, (width, height), flags=cv2.INTER_CUBIC | cv2.WARP_INVERSE_MAP,
                          borderMode=cv2.BORDER_REFLECT101).astype(np.float32)
     if overlay is not None:
@@ -155,9 +155,44 @@ def render(texture, view, camera=None, width=WIDTH, height=HEIGHT, frame_index=0
     if camera.blur > 0:
         img = cv2.GaussianBlur(img, (0, 0), camera.blur)
     rng = np.random.default_rng((camera.seed, frame_index))
-    sigma = np.sqrt(camera.read_noise**2 + camera.shot_noise**2 * np.maximum(img, 0))
-    img = img + sigma * rng.standard_normal(img.shape, dtype=np.float32)
-    return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+    # σ = √(read² + shot²·level), in place: the frame is a few million samples.
+    sigma = np.maximum(img, 0)
+    sigma *= camera.shot_noise**2
+    sigma += camera.read_noise**2
+    np.sqrt(sigma, out=sigma)
+    noise = rng.standard_normal(img.shape, dtype=np.float32)
+    noise *= sigma
+    img += noise
+    np.rint(img, out=img)
+    np.clip(img, 0, 255, out=img)
+    return img.astype(np.uint8)
+
+
+def _blurred_window(texture, view, sigma, width, height):
+    """The part of the ground blurred with ``sigma`` that a ``width × height`` view samples, and the
+    view onto it: the same pixels as blurring the whole ground, at the cost of the window.
+
+    The window holds every pixel that bicubic sampling reads (2 pixels around the frame's footprint)
+    and the blur's support around those, so blurred values inside it are those of the whole ground;
+    where the footprint leaves the ground the window reaches the ground's edge, so that reflection
+    there is the same too. A footprint wider than the ground blurs the whole ground.
+    """
+    th, tw = texture.shape[:2]
+    corners = np.array([[0, 0, 1], [width - 1, 0, 1], [0, height - 1, 1], [width - 1, height - 1, 1]], float)
+    foot = corners @ view.T
+    # cv2.GaussianBlur's kernel for 8-bit images reaches ⌈3σ⌉ pixels (plus one for rounding).
+    reach = 2 + int(np.ceil(3 * sigma)) + 2
+    x0, y0 = (int(np.floor(v)) - reach for v in foot.min(axis=0))
+    x1, y1 = (int(np.ceil(v)) + reach + 1 for v in foot.max(axis=0))
+    if x0 <= 0 or y0 <= 0 or x1 >= tw or y1 >= th:
+        # Reflection at the ground's edge reads pixels mirrored back inside: take the whole ground
+        # on that axis (rare; the demo's views stay inside).
+        x0, x1 = (0, tw) if x0 <= 0 or x1 >= tw else (x0, x1)
+        y0, y1 = (0, th) if y0 <= 0 or y1 >= th else (y0, y1)
+    window = cv2.GaussianBlur(np.ascontiguousarray(texture[y0:y1, x0:x1]), (0, 0), sigma)
+    moved = view.copy()
+    moved[:, 2] -= (x0, y0)
+    return window, moved
 
 
 @dataclasses.dataclass
