@@ -313,14 +313,14 @@ def _error_terms(cols):
     """``(9, N)`` per correspondence ``z → w`` (``cols``: x, y, x', y'): |z|², |w|², x, y, x', y',
     Re(z·conj(w)), Im(z·conj(w)) and 1, the terms of which every hypothesis's squared transfer error
     is a linear combination (:func:`_error_coefficients`), and its error itself (:func:`_rms`)."""
-    x, y, u, v = cols
     out = np.empty((9, cols.shape[1]))
     sq = cols * cols
-    out[0] = sq[0] + sq[1]
-    out[1] = sq[2] + sq[3]
+    np.add(sq[0], sq[1], out=out[0])
+    np.add(sq[2], sq[3], out=out[1])
     out[2:6] = cols
-    out[6] = x * u + y * v
-    out[7] = y * u - x * v
+    p = cols[:2, None] * cols[None, 2:]          # [[x u, x v], [y u, y v]]
+    np.add(p[0, 0], p[1, 1], out=out[6])
+    np.subtract(p[1, 0], p[0, 1], out=out[7])
     out[8] = 1.0
     return out
 
