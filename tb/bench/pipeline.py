@@ -48,13 +48,15 @@ def _frames():
 
 
 def _stage_times(frames):
+    # The sensor's default configuration, as in the pipeline run (the threshold is a strength code:
+    # 1 would select every positive response, several times the features the run has).
     cfg = sensor.Config().model_config()
     t_h = t_m = t_c = 0.0
     prev = None
     for rgb in frames:
         t0 = time.perf_counter()
         gray = rgb2gray(rgb)
-        feats = harris.features(gray, 1)
+        feats = harris.features(gray, cfg.threshold)
         t1 = time.perf_counter()
         if prev is not None:
             matcher.match(prev[0], gray, prev[1])
