@@ -259,10 +259,11 @@ def estimate_similarity(
         hyps = _hypotheses(cen[:, np.concatenate([i, j])].tolist(), m, threshold)
         if not hyps:
             continue
-        votes = np.count_nonzero(_error_coefficients(hyps) @ terms <= thr2, axis=1)
+        near = _error_coefficients(hyps) @ terms <= thr2
+        votes = np.count_nonzero(near, axis=1)
         k = int(np.argmax(votes))
         if votes[k] > best_votes:
-            best_votes, best_ab = int(votes[k]), hyps[k]
+            best_votes, best_ab, best_near = int(votes[k]), hyps[k], near[k]
             if adaptive:
                 budget = int(min(iterations, max(drawn, required_iterations(best_votes / n, confidence))))
     if best_ab is None:
@@ -272,7 +273,7 @@ def estimate_similarity(
                         given, drawn)
 
     a, b = best_ab                               # centred: w − q̄ = a·(z − p̄) + b
-    inliers = _squared_errors(a, b, terms) <= thr2
+    inliers = best_near
     for _ in range(2 if refine else 0):
         a2, b2 = _least_squares(terms, inliers)
         if not math.isfinite(abs(a2)) or abs(a2) <= COINCIDENT_PX:
