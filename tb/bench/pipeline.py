@@ -11,7 +11,6 @@ import sys
 import tempfile
 import time
 
-import cv2
 import numpy as np
 
 from heliovision.hdl.model import harris, matcher
@@ -20,18 +19,19 @@ from heliovision.hdl.model.hsv import rgb2hsv
 from heliovision.hdl.model.rgb2gray import rgb2gray
 from heliovision.hdl.model.streak import streaks
 from heliovision.sw import processor, scenes, sensor
-from heliovision.sw.similarity import estimate_similarity
 
 FRAMES = 16
 
 FIGURES = {
     "pipeline.model_fps": "sensor models + processor loop, 640x480 zoomed-out ground, one process, frames/s",
+    "pipeline.model_fps_cpu": "  the same per second of the process's CPU time (what a core of its own gives)",
     "pipeline.features_per_frame": "  Harris features per frame in that run (default threshold), median",
     "pipeline.harris_ms": "  of which Harris model (rgb2gray + detector), ms per frame",
     "pipeline.matcher_ms": "  correlator model, ms per frame pair",
     "pipeline.colour_ms": "  HSV + classes + streaks models, ms per frame",
     "pipeline.loop_ms": "  processor loop (gating, RANSAC, components, tracker, packets), ms per frame",
-    "pipeline.ransac_over_opencv": "RANSAC 2,636 pairs / 30 % outliers: our time over cv2.estimateAffinePartial2D's",
+    "pipeline.ransac_over_opencv": "RANSAC 2,636 pairs / 30 % outliers: our time over cv2.estimateAffinePartial2D's "
+                                   "(each the best of 5 runs), median over 10 seeds",
     "pipeline.demo_s": "heliovision demo (640x480, all experiments, default --jobs), wall-clock s",
     "pipeline.demo_cpu_s": "  the same, CPU time of all its processes, s",
     "pipeline.demo_rotation_err_pct": "  accumulated rotation error, % (paper 6.29)",
@@ -70,19 +70,9 @@ def _stage_times(frames):
 
 
 def _ransac_ratio():
-    from tb.bench.ransac import _trial
+    from tb.bench.ransac import times
 
-    ours, cv = [], []
-    for seed in range(10):
-        _, src, dst = _trial(seed)
-        t0 = time.perf_counter()
-        estimate_similarity(src, dst, threshold=3.0, seed=seed)
-        t1 = time.perf_counter()
-        cv2.estimateAffinePartial2D(src, dst, method=cv2.RANSAC, ransacReprojThreshold=3.0)
-        t2 = time.perf_counter()
-        ours.append(t1 - t0)
-        cv.append(t2 - t1)
-    return float(np.median(ours) / np.median(cv))
+    return float(np.median([ours / cv for ours, cv, *_ in (times(seed) for seed in range(10))]))
 
 
 def _demo():
@@ -100,18 +90,19 @@ def _demo():
 
 def run():
     frames = _frames()
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     out = sensor.run(frames).frames
     t1 = time.perf_counter()
     loop = processor.Processor(frames[0].shape[1], frames[0].shape[0])
     results = [loop.step(f) for f in out]
-    t2 = time.perf_counter()
+    t2, c2 = time.perf_counter(), time.process_time()
     t_h, t_m, t_c = _stage_times(frames)
     feats = [r.drift.features for r in results[1:]]
     wall, cpu, demo = _demo()
     d = demo["drift"]
     return {
         "pipeline.model_fps": len(frames) / (t2 - t0),
+        "pipeline.model_fps_cpu": len(frames) / (c2 - c0),
         "pipeline.features_per_frame": int(np.median(feats)),
         "pipeline.harris_ms": t_h,
         "pipeline.matcher_ms": t_m,
