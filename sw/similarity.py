@@ -259,7 +259,7 @@ def estimate_similarity(
         hyps = _hypotheses(cen[:, np.concatenate([i, j])].tolist(), m, threshold)
         if not hyps:
             continue
-        near = _error_coefficients(hyps) @ terms <= thr2
+        near = _products(_error_coefficients(hyps), terms) <= thr2
         votes = np.count_nonzero(near, axis=1)
         k = int(np.argmax(votes))
         if votes[k] > best_votes:
@@ -338,6 +338,20 @@ def _error_coefficients(hyps):
     ``|a·z + b − w|² = |a|²|z|² + |w|² + 2 Re(a·conj(b)·z) − 2 Re(b·conj(w)) − 2 Re(a·z·conj(w)) + |b|²``.
     """
     return np.array([_coefficients(a, b) for a, b in hyps])
+
+
+#: Multiply-adds per matrix product below which OpenBLAS stays on the calling thread (65,536 times
+#: its GEMM_MULTITHREAD_THRESHOLD, 4). Above, it wakes its other threads, which on a machine shared
+#: with other jobs wait for a core: a 64-hypothesis batch took 30 ms instead of 1.
+_SERIAL_MACS = 1 << 18
+
+
+def _products(coeff, terms):
+    """``coeff @ terms`` in blocks of rows small enough to stay on this thread (:data:`_SERIAL_MACS`)."""
+    rows = max(1, _SERIAL_MACS // terms.size)
+    if len(coeff) <= rows:
+        return coeff @ terms
+    return np.concatenate([coeff[i:i + rows] @ terms for i in range(0, len(coeff), rows)])
 
 
 def _squared_errors(a, b, terms):
