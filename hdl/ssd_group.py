@@ -137,16 +137,21 @@ class SSDGroup(wiring.Component):
             return reg
 
         s1 = [delayed(f"s1_{n}", val) for n, val in (("valid", issuing), ("v", v), ("g", g), ("r", r))]
-        # Stage 1: the row segment and template row are out of the memories; square the differences.
+        # Stage 1: the row segment and template row are out of the memories; their absolute
+        # differences are registered, and squared in stage 1b (block-RAM output, the difference and
+        # a multiplier do not fit one cycle).
         seg = Cat(*(port.data for port in s_rd))
+        ad = [[Signal(8, name=f"ad_{ln}_{c}") for c in range(T)] for ln in range(L)]
         sq = [[Signal(16, name=f"sq_{ln}_{c}") for c in range(T)] for ln in range(L)]
+        s1b = [delayed(f"s1b_{n}", val) for n, val in zip(("valid", "v", "g", "r"), s1)]
         for ln in range(L):
             for c in range(T):
                 a, b = seg.word_select(ln + c, 8), t_rd.data.word_select(c, 8)
-                diff = Mux(a > b, a - b, b - a)[:8]
                 with m.If(s1[0]):            # idle stages hold still: less switching (and simulating)
-                    m.d.sync += sq[ln][c].eq(diff * diff)
-        s2 = [delayed(f"s2_{n}", val) for n, val in zip(("valid", "v", "g", "r"), s1)]
+                    m.d.sync += ad[ln][c].eq(Mux(a > b, a - b, b - a)[:8])
+                with m.If(s1b[0]):
+                    m.d.sync += sq[ln][c].eq(ad[ln][c] * ad[ln][c])
+        s2 = [delayed(f"s2_{n}", val) for n, val in zip(("valid", "v", "g", "r"), s1b)]
         # Stage 2: one template row's contribution per lane.
         row_sum = [Signal(19, name=f"row_sum_{ln}") for ln in range(L)]
         for ln in range(L):
@@ -241,7 +246,7 @@ class SSDGroup(wiring.Component):
                             with m.If(v == NV - 1):
                                 m.d.sync += issuing.eq(0)
                 # The last SSDs leave stage 4 once the pipeline has drained.
-                with m.If(~issuing & ~s1[0] & ~s2[0] & ~s3_valid & ~done4 & ~done5):
+                with m.If(~issuing & ~s1[0] & ~s1b[0] & ~s2[0] & ~s3_valid & ~done4 & ~done5):
                     m.d.sync += [reading.eq(1), f_addr.eq(0), v2.eq(0), g2.eq(0), second.eq(SSD_NONE)]
                     m.d.sync += [reg.eq(SSD_NONE) for reg in nb.values()]
                     m.next = "PASS2"
