@@ -96,7 +96,8 @@ class Matcher(wiring.Component):
             m.submodules[f"group{j}"] = grp
 
         # The feature buffer: features tagged with their frame; eof records only advance the count.
-        m.submodules.buffer = fifo = SyncFIFOBuffered(width=BufferEntry().size, depth=self.buffer_depth)
+        # One entry of the buffer is the head register (below).
+        m.submodules.buffer = fifo = SyncFIFOBuffered(width=BufferEntry().size, depth=self.buffer_depth - 1)
         in_frame = Signal(16)
         rec = self.features.payload
         m.d.comb += [self.features.ready.eq(1), fifo.w_data.eq(Cat(rec.word.x, rec.word.y, in_frame)),
@@ -107,7 +108,21 @@ class Matcher(wiring.Component):
             with m.Elif(~fifo.w_rdy):
                 m.d.sync += self.overflow.eq(self.overflow + 1)
 
-        head = BufferEntry()(fifo.r_data)
+        # The head feature is taken out of the buffer into registers, with its template test and
+        # search-area corner computed on the way, and the buffer is read again only once the head is
+        # used: so no decision of SCAN feeds the buffer's read logic in the same cycle (timing).
+        entry = BufferEntry()(fifo.r_data)
+        head, head_valid = Signal(BufferEntry()), Signal()
+        fits, sx, sy = Signal(), Signal(10), Signal(9)
+        m.d.comb += fifo.r_en.eq(~head_valid)
+        with m.If(~head_valid & fifo.r_rdy):
+            x, y = entry.x, entry.y
+            m.d.sync += [
+                head.eq(entry), head_valid.eq(1),
+                fits.eq((x >= T_OFF) & (x + T - T_OFF <= W) & (y >= T_OFF) & (y + T - T_OFF <= H)),
+                sx.eq(Mux(x < SW // 2, 0, Mux(x - SW // 2 > W - SW, W - SW, x - SW // 2))[:10] & ~3),
+                sy.eq(Mux(y < SH // 2, 0, Mux(y - SH // 2 > H - SH, H - SH, y - SH // 2))[:9]),
+            ]
         t_frame = Signal(16)
         t_base, s_base = Signal(self.addr_bits), Signal(self.addr_bits)
         age = Signal(16)                             # head's frame minus the pair's, modulo 2¹⁶
@@ -115,9 +130,6 @@ class Matcher(wiring.Component):
         m.d.comb += [age.eq(head.frame - t_frame), produced.eq(in_frame - t_frame)]
         older, same = age[15], age == 0
         x, y = head.x, head.y
-        fits = (x >= T_OFF) & (x + T - T_OFF <= W) & (y >= T_OFF) & (y + T - T_OFF <= H)
-        sx = Mux(x < SW // 2, 0, Mux(x - SW // 2 > W - SW, W - SW, x - SW // 2))[:10] & ~3
-        sy = Mux(y < SH // 2, 0, Mux(y - SH // 2 > H - SH, H - SH, y - SH // 2))[:9]
 
         nxt = Signal(range(max(G, 2)))               # group the next feature goes to (1 bit at least)
         out = Signal(range(max(G, 2)))               # group whose match leaves next
@@ -140,8 +152,9 @@ class Matcher(wiring.Component):
         matches, frame_count = self.matches, Signal(16)
         all_idle = Cat(*(grp.busy for grp in grps)) == 0
 
-        head_ok = fifo.r_rdy & ~older & same
-        stale_now, skip_now, take_now = fifo.r_rdy & older, head_ok & ~fits, head_ok & fits & free
+        head_ok = head_valid & ~older & same
+        stale_now, skip_now, take_now = head_valid & older, head_ok & ~fits, head_ok & fits & free
+        empty = ~head_valid & ~fifo.r_rdy
         with m.FSM() as fsm:
             with m.State("IDLE"):
                 with m.If(self.pair.valid):
@@ -158,7 +171,7 @@ class Matcher(wiring.Component):
                     m.d.sync += [job.x.eq(x), job.y.eq(y), job.sx.eq(sx), job.sy.eq(sy),
                                  in_search.eq(0), row.eq(0), word.eq(0)]
                     m.next = "START"
-                with m.Elif((fifo.r_rdy & ~older & ~same) | (~fifo.r_rdy & (produced != 0) & ~produced[15])):
+                with m.Elif((head_valid & ~older & ~same) | (empty & (produced != 0) & ~produced[15])):
                     m.next = "DRAIN"
             with m.State("START"):
                 # From the registered job, not from the buffer's output: the multiply and the adds
@@ -193,10 +206,11 @@ class Matcher(wiring.Component):
         scan = fsm.ongoing("SCAN")
         m.d.comb += [
             self.pair.ready.eq(fsm.ongoing("IDLE")),
-            fifo.r_en.eq(scan & (stale_now | skip_now | take_now)),
             req.valid.eq(fsm.ongoing("FETCH")),
             self.pair_done.eq(fsm.ongoing("DRAIN") & all_idle),
         ]
+        with m.If(scan & (stale_now | skip_now | take_now)):
+            m.d.sync += head_valid.eq(0)
         # One cycle after pair_done, so that template_frame and frame_matches are already updated.
         m.d.sync += self.done.eq(self.pair_done)
         m.d.comb += [grp.start.eq(fsm.ongoing("START") & (nxt == j)) for j, grp in enumerate(grps)]
