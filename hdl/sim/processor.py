@@ -5,7 +5,7 @@ interrupt handler does, and reports every word it reads on a stream. Nothing her
 into the sensor; :class:`heliovision.hdl.sim.harness.SensorRun` joins it to the sensor.
 """
 
-from amaranth import Module, Signal
+from amaranth import Module, Mux, Signal
 from amaranth.lib import data, stream, wiring
 from amaranth.lib.wiring import In, Out
 
@@ -75,18 +75,13 @@ class BusProcessor(wiring.Component):
                 with m.Case(k):
                     m.d.comb += following.eq(regs.BY_NAME[name].offset)
         done = Signal()                                      # the bus access of this cycle completed
-        m.d.comb += [bus.sel.eq(0b1111), bus.adr.eq(offset >> 2), bus.dat_w.eq(wdata),
-                     done.eq(bus.cyc & bus.ack)]
+        m.d.comb += done.eq(bus.cyc & bus.ack)
         off = {name: regs.BY_NAME[name].offset for name in
                ("IRQ_PENDING", "MATCH_LEVEL", "MATCH_DATA", "STREAK_LEVEL", "STREAK_DATA", SNAPSHOT[0])}
 
-        def access(write=False):
-            m.d.comb += [bus.cyc.eq(1), bus.stb.eq(1), bus.we.eq(write)]
-
         def read_then(next_state):
-            """Read ``offset``; offer the word on ``reads`` until it is taken, then go to ``next_state``."""
-            with m.If(~report.valid):
-                access()
+            """Read ``offset`` (``_bus`` starts the access); offer the word on ``reads`` until it is
+            taken, then go to ``next_state``."""
             with m.If(done):
                 m.d.sync += [report.valid.eq(1), report.payload.value.eq(bus.dat_r),
                              report.payload.offset.eq(offset)]
@@ -109,12 +104,9 @@ class BusProcessor(wiring.Component):
                     with m.If(done):
                         m.d.sync += count.eq(count - 1)
 
-        with m.FSM():
+        with m.FSM() as fsm:
             with m.State("CONFIG"):
                 with m.If(self.config.valid):
-                    access(write=True)
-                    m.d.comb += [bus.adr.eq(self.config.payload.offset >> 2), bus.dat_w.eq(self.config.payload.value),
-                                 self.config.ready.eq(done)]
                     with m.If(done & self.config.payload.last):
                         m.d.sync += self.configured.eq(1)
                         m.next = "IDLE"
@@ -127,7 +119,6 @@ class BusProcessor(wiring.Component):
                 with m.If(done):
                     m.d.sync += [pending.eq(bus.dat_r), wdata.eq(bus.dat_r)]
             with m.State("CLEAR"):
-                access(write=True)
                 with m.If(done):
                     m.d.sync += offset.eq(off["MATCH_LEVEL"])
                     m.next = "MATCH_LEVEL"
@@ -147,4 +138,21 @@ class BusProcessor(wiring.Component):
                              self.served_streaks.eq(self.served_streaks + pending[1]),
                              self.served_errors.eq(self.served_errors + pending[2])]
                 m.next = "IDLE"
+        self._bus(m, fsm, count, offset, wdata)
         return m
+
+    def _bus(self, m, fsm, count, offset, wdata):
+        """The bus signals as plain expressions of the state, never comb statements inside the FSM:
+        Icarus does not evaluate those at time 0, and they stay X (as in ``hdl/ssd_group.py``)."""
+        bus, config, on = self.bus, self.config, fsm.ongoing
+        popping = (on("MATCH_POP") | on("STREAK_POP")) & (count != 0)
+        reads = ~self.reads.valid & (on("PENDING") | on("MATCH_LEVEL") | on("STREAK_LEVEL") | on("SNAPSHOT")
+                                     | popping)
+        configuring = on("CONFIG") & config.valid
+        writes = configuring | on("CLEAR")
+        m.d.comb += [
+            bus.cyc.eq(reads | writes), bus.stb.eq(reads | writes), bus.we.eq(writes), bus.sel.eq(0b1111),
+            bus.adr.eq(Mux(configuring, config.payload.offset, offset) >> 2),
+            bus.dat_w.eq(Mux(configuring, config.payload.value, wdata)),
+            config.ready.eq(configuring & bus.ack),
+        ]
