@@ -235,8 +235,9 @@ class VisionSensor(wiring.Component):
                 m.d.sync += [busy.eq(1), record.eq(matches.payload.as_value()), word.eq(0)]
             with m.Else():
                 m.d.sync += lost.eq(lost + 1)
+        # Plain expressions, not comb statements under an If: Icarus never runs such blocks at time 0 (X).
+        m.d.comb += [mf.w_en.eq(busy), mf.w_data.eq(Mux(busy, record.word_select(word, 32), 0))]
         with m.If(busy):
-            m.d.comb += [mf.w_en.eq(1), mf.w_data.eq(record.word_select(word, 32))]
             m.d.sync += word.eq(word + 1)
             with m.If(word == MATCH_WORDS - 1):
                 m.d.sync += busy.eq(0)
@@ -246,11 +247,11 @@ class VisionSensor(wiring.Component):
         # The matches of a pair are complete once `done` was seen and the serialiser is idle.
         done_seen = Signal()
         self._irq_matches = Signal()
+        m.d.comb += self._irq_matches.eq(~self._matcher.done & done_seen & ~busy & ~matches.valid)
         with m.If(self._matcher.done):
             m.d.sync += done_seen.eq(1)
-        with m.Elif(done_seen & ~busy & ~matches.valid):
+        with m.Elif(self._irq_matches):
             m.d.sync += done_seen.eq(0)
-            m.d.comb += self._irq_matches.eq(1)
 
         m.submodules.streak_fifo = sf = SyncFIFOBuffered(width=32, depth=self.streak_fifo)
         streaks = self._colour.o
@@ -276,9 +277,9 @@ class VisionSensor(wiring.Component):
             m.d.sync += quiet.eq(0)
         with m.Elif(quiet != 63):
             m.d.sync += quiet.eq(quiet + 1)
-        with m.If((frames_seen != self._colour.frames) & (quiet == 63)):
+        m.d.comb += self._irq_streaks.eq((frames_seen != self._colour.frames) & (quiet == 63))
+        with m.If(self._irq_streaks):
             m.d.sync += frames_seen.eq(self._colour.frames)
-            m.d.comb += self._irq_streaks.eq(1)
 
     def _status(self, m, bank, status, clear):
         """Status registers (counters restart at CLEAR by keeping a base) and the interrupt."""
@@ -309,12 +310,13 @@ class VisionSensor(wiring.Component):
                 error_sources.append(raw)
         m.d.comb += [bank.clear.eq(clear), bank.bus_unmapped.eq(bank.unmapped),
                      bank.bus_ro_writes.eq(bank.ro_writes), bank.bus_empty_reads.eq(bank.empty_reads)]
-        error = Signal()
+        changed = []
         for k, raw in enumerate(error_sources):
             last = Signal(len(raw), name=f"error_last{k}")
             m.d.sync += last.eq(raw)
-            with m.If(last != raw):
-                m.d.comb += error.eq(1)
+            changed.append(last != raw)
+        error = Signal()
+        m.d.comb += error.eq(Cat(*changed).any())      # an expression: never X under Icarus at time 0
         m.d.comb += bank.irq_pending_set.eq(Cat(self._irq_matches, self._irq_streaks, error, *self._irq_half))
         m.d.comb += self.irq.eq((bank.irq_pending & bank.irq_enable)[:regs.IRQ_CAUSES].any())
 

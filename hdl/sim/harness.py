@@ -219,9 +219,10 @@ class SensorRun(wiring.Component):
         go = Signal()
         m.d.comb += go.eq(cpu.configured & ~(self.i.payload.sof & started & (since < self.frame_cycles)))
         m.d.sync += since.eq(since + (since != 0xFFFF_FFFF))
-        with m.If(self.i.valid & self.i.ready & self.i.payload.sof):
+        # frame_in as an expression, not a comb statement under the If: Icarus would leave it X until the first frame.
+        m.d.comb += self.frame_in.eq(self.i.valid & self.i.ready & self.i.payload.sof)
+        with m.If(self.frame_in):
             m.d.sync += [since.eq(1), started.eq(1)]
-            m.d.comb += self.frame_in.eq(1)
         m.d.comb += [cpu.irq.eq(system.irq), system.i.payload.eq(self.i.payload),
                      system.i.valid.eq(self.i.valid & go), self.i.ready.eq(system.i.ready & go)]
         for name in self.COUNTS:

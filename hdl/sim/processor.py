@@ -70,10 +70,11 @@ class BusProcessor(wiring.Component):
         pending, count = Signal(regs.IRQ_CAUSES), Signal(32)
         snap = Signal(range(len(SNAPSHOT)))
         following = Signal(10)                               # offset of SNAPSHOT[snap + 1]
-        with m.Switch(snap):
-            for k, name in enumerate(SNAPSHOT[1:]):
-                with m.Case(k):
-                    m.d.comb += following.eq(regs.BY_NAME[name].offset)
+        # An OR of masked constants, not comb statements in a Switch: Icarus would leave it X until snap changes.
+        table = 0
+        for k, name in enumerate(SNAPSHOT[1:]):
+            table = table | Mux(snap == k, regs.BY_NAME[name].offset, 0)
+        m.d.comb += following.eq(table)
         done = Signal()                                      # the bus access of this cycle completed
         m.d.comb += done.eq(bus.cyc & bus.ack)
         off = {name: regs.BY_NAME[name].offset for name in
