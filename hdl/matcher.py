@@ -44,6 +44,10 @@ class Matcher(wiring.Component):
         Processing-element groups working on different features at once.
     lanes : int
         Template positions per group and cycle (4: the paper's four processing elements).
+    squares : str or sequence of str
+        How the groups square differences, for all groups or one entry per group: ``"table"``
+        (block RAM) or ``"multiplier"`` (DSP48s); see :class:`heliovision.hdl.ssd_group.SSDGroup`.
+        Mixing them spends both resources where one alone would run out.
     buffer_depth : int
         Features the dispatcher holds. It must hold a frame's features while the next frame is
         stored and the frame's own while its pair is matched: 8,192 for two of the paper's 2,636.
@@ -70,7 +74,8 @@ class Matcher(wiring.Component):
         discarded because their frame's pair was never offered; features lost to a full buffer.
     """
 
-    def __init__(self, width=640, height=480, groups=1, lanes=4, buffer_depth=8192, addr_bits=ADDR_BITS):
+    def __init__(self, width=640, height=480, groups=1, lanes=4, buffer_depth=8192, addr_bits=ADDR_BITS,
+                 squares="table"):
         check_geometry(width, height)
         if width < SW or height < SH:
             raise ValueError(f"frames must be at least {SW} × {SH}, the search area")
@@ -79,7 +84,10 @@ class Matcher(wiring.Component):
         self.width, self.height, self.groups, self.lanes = width, height, groups, lanes
         self.buffer_depth, self.addr_bits = buffer_depth, addr_bits
         self.words_per_row, _ = slot_geometry(width, height, 8, addr_bits)
-        self._groups = [SSDGroup(lanes) for _ in range(groups)]
+        self.squares = (squares,) * groups if isinstance(squares, str) else tuple(squares)
+        if len(self.squares) != groups:
+            raise ValueError(f"squares: one entry per group expected, {groups} group(s), {len(self.squares)} given")
+        self._groups = [SSDGroup(lanes, kind) for kind in self.squares]
         super().__init__({
             "features": In(stream.Signature(FeatureRecord())),
             "pair": In(stream.Signature(PairLayout(addr_bits))), "pair_done": Out(1),

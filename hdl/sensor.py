@@ -29,6 +29,10 @@ from heliovision.hdl.wishbone import RegisterBank, wishbone_bus
 MATCH_WORDS = regs.MATCH_WORDS
 assert MATCH_WORDS == -(-MatchLayout().size // 32), "hdl/regs.py disagrees with MatchLayout"
 BUS_ADDR_BITS = 8
+#: The correlator that sustains the paper's 2,636 features per frame at 60 fps (``docs/matcher.md``):
+#: seven 4-lane groups, three squaring with DSP48s and four from block-RAM tables, so that neither
+#: the XC4VFX60's 128 DSP48s nor its 232 RAMB16s run out.
+PAPER_60FPS = {"groups": 7, "lanes": 4, "squares": ("multiplier",) * 3 + ("table",) * 4}
 #: Cycles the frame gate waits for the cores to finish a frame before it admits the next anyway.
 GATE_TIMEOUT = 1 << 20
 
@@ -47,9 +51,10 @@ class VisionSensor(wiring.Component):
     ----------
     width, height : int
         Frame geometry.
-    groups, lanes : int
-        Correlator organisation (``docs/matcher.md``); the default sustains the paper's 2,636
-        features per frame at 30 fps and 100 MHz.
+    groups, lanes, squares : int, int, str or sequence of str
+        Correlator organisation (:class:`heliovision.hdl.matcher.Matcher`, ``docs/matcher.md``); the
+        default sustains the paper's 2,636 features per frame at 30 fps and 100 MHz, its squares
+        from block-RAM tables. :data:`PAPER_60FPS` sustains them at 60 fps.
     camera : bool
         True: the camera port (``frame_valid``, ``line_valid``, ``rgb`` in the ``cam`` domain).
         False: a pixel stream ``i`` in the system domain instead (for simulating the system alone).
@@ -72,8 +77,9 @@ class VisionSensor(wiring.Component):
     """
 
     def __init__(self, width=640, height=480, groups=4, lanes=4, camera=True, addr_bits=ADDR_BITS,
-                 match_fifo=4096, streak_fifo=2048, tap_fifo=512):
+                 match_fifo=4096, streak_fifo=2048, tap_fifo=512, squares="table"):
         self.width, self.height, self.groups, self.lanes = width, height, groups, lanes
+        self.squares = squares
         self.camera, self.addr_bits = camera, addr_bits
         self.match_fifo, self.streak_fifo, self.tap_fifo = match_fifo, streak_fifo, tap_fifo
         slot_geometry(width, height, 8, addr_bits)              # raises when the SRAM is too small
@@ -179,7 +185,7 @@ class VisionSensor(wiring.Component):
         m.submodules.store = store = FrameStore(self.width, self.height, 8, self.addr_bits)
         connect(m, gray_fork.o1, store.i)
         m.submodules.matcher = matcher = Matcher(self.width, self.height, self.groups, self.lanes,
-                                                 addr_bits=self.addr_bits)
+                                                 addr_bits=self.addr_bits, squares=self.squares)
         connect(m, harris.features, matcher.features)
         connect(m, store.pair, matcher.pair)
         m.d.comb += store.pair_done.eq(matcher.pair_done)

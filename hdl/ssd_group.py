@@ -31,6 +31,10 @@ class MatchLayout(data.StructLayout):
         super().__init__(fields)
 
 
+#: ways of forming a squared difference (``SSDGroup(squares=…)``)
+SQUARES = ("table", "multiplier")
+
+
 def group_geometry(lanes):
     """``(groups of positions per row, search words read per cycle)`` for ``lanes`` positions per cycle."""
     if lanes not in (4, 8, 16):
@@ -74,6 +78,10 @@ class SSDGroup(wiring.Component):
     ----------
     lanes : int
         Template positions computed per cycle: 4 (the paper's group of four), 8 or 16.
+    squares : str
+        How the ``8 · lanes`` squared differences per cycle are formed: ``"table"``, read from
+        block-RAM tables of the 511 squares of a difference, two per table (its two ports); or
+        ``"multiplier"``, one multiplier (DSP48) each. Same values, same latency.
 
     Attributes
     ----------
@@ -91,8 +99,10 @@ class SSDGroup(wiring.Component):
     result : Out(stream.Signature(MatchLayout()))
     """
 
-    def __init__(self, lanes=4):
-        self.lanes = lanes
+    def __init__(self, lanes=4, squares="table"):
+        if squares not in SQUARES:
+            raise ValueError(f"squares must be one of {', '.join(SQUARES)}, not {squares!r}")
+        self.lanes, self.squares = lanes, squares
         self.n_groups, self.ports = group_geometry(lanes)
         super().__init__({
             "job": In(JobLayout()), "start": In(1), "word": In(32), "word_valid": In(1),
@@ -137,20 +147,19 @@ class SSDGroup(wiring.Component):
             return reg
 
         s1 = [delayed(f"s1_{n}", val) for n, val in (("valid", issuing), ("v", v), ("g", g), ("r", r))]
-        # Stage 1: the row segment and template row are out of the memories; their absolute
-        # differences are registered, and squared in stage 1b (block-RAM output, the difference and
-        # a multiplier do not fit one cycle).
+        # Stage 1: the row segment and template row are out of the memories; their differences are
+        # registered, and squared in stage 1b (block-RAM output, the difference and a multiplier do
+        # not fit one cycle). The square of the signed difference needs no absolute value.
         seg = Cat(*(port.data for port in s_rd))
-        ad = [[Signal(8, name=f"ad_{ln}_{c}") for c in range(T)] for ln in range(L)]
+        ad = [[Signal(signed(9), name=f"d_{ln}_{c}") for c in range(T)] for ln in range(L)]
         sq = [[Signal(16, name=f"sq_{ln}_{c}") for c in range(T)] for ln in range(L)]
         s1b = [delayed(f"s1b_{n}", val) for n, val in zip(("valid", "v", "g", "r"), s1)]
         for ln in range(L):
             for c in range(T):
                 a, b = seg.word_select(ln + c, 8), t_rd.data.word_select(c, 8)
                 with m.If(s1[0]):            # idle stages hold still: less switching (and simulating)
-                    m.d.sync += ad[ln][c].eq(Mux(a > b, a - b, b - a)[:8])
-                with m.If(s1b[0]):
-                    m.d.sync += sq[ln][c].eq(ad[ln][c] * ad[ln][c])
+                    m.d.sync += ad[ln][c].eq(a - b)
+        self._squares(m, [d for row in ad for d in row], [q for row in sq for q in row], s1b[0])
         s2 = [delayed(f"s2_{n}", val) for n, val in zip(("valid", "v", "g", "r"), s1b)]
         # Stage 2: one template row's contribution per lane.
         row_sum = [Signal(19, name=f"row_sum_{ln}") for ln in range(L)]
@@ -185,14 +194,19 @@ class SSDGroup(wiring.Component):
             m.d.sync += [best.eq(lmin), bu.eq((g5 << lane_shift) | lidx), bv.eq(v5)]
 
         # Pass 2: the stored surface, one word (lanes SSDs) per cycle. Which lanes are the minimum's
-        # neighbours depends only on the position counters: it is decided in the cycle of the read,
-        # registered beside the read data (q1), and the lanes' minimum is registered once more (q2)
-        # before it meets `second` (timing).
+        # neighbours depends only on the position counters: it is decided in the cycle of the read and
+        # follows the word down the pipeline. The word is registered out of the RAM (q2) and the
+        # lanes' minimum once more (q3) before it meets `second` (timing).
         v2, g2 = Signal(range(NV)), Signal(range(G))
         reading = Signal()
         q1_valid = delayed("q1_valid", reading)
+        q2_valid = delayed("q2_valid", q1_valid)
+        q3_valid = delayed("q3_valid", q2_valid)
         m.d.comb += f_wr.addr.eq(f_addr)
         m.d.comb += f_rd.addr.eq(f_addr)
+        word = Signal.like(f_rd.data, name="surface_word")
+        with m.If(q1_valid):
+            m.d.sync += word.eq(f_rd.data)
         second = Signal(SSD_BITS)
         nb = {k: Signal(SSD_BITS, name=k) for k in NEIGHBOURS}
         cands = []
@@ -204,15 +218,15 @@ class SSDGroup(wiring.Component):
                          dv.eq(Cat(v2, Const(0, 1)).as_signed() - Cat(bv, Const(0, 1)).as_signed())]
             ok = delayed(f"ok_{ln}", u < NU)
             far = delayed(f"far_{ln}", (du < -1) | (du > 1) | (dv < -1) | (dv > 1))
-            val = f_rd.data.word_select(ln, SSD_BITS)
-            cands.append((val, ok & far, Const(0, 1)))
+            val = word.word_select(ln, SSD_BITS)
+            cands.append((val, delayed(f"cand_{ln}", ok & far), Const(0, 1)))
             for k, (eu, ev) in NEIGHBOURS.items():
-                with m.If(q1_valid & delayed(f"at_{k}_{ln}", (u < NU) & (du == eu) & (dv == ev))):
+                at = delayed(f"at_{k}_{ln}", (u < NU) & (du == eu) & (dv == ev))
+                with m.If(q2_valid & delayed(f"at2_{k}_{ln}", at)):
                     m.d.sync += nb[k].eq(val)
-        q2_valid = delayed("q2_valid", q1_valid)
         smin, svalid, _ = (delayed(f"pass2_{n}", val) for n, val in zip(("min", "valid", "index"),
                                                                          _argmin(m, cands, "pass2")))
-        with m.If(q2_valid & svalid & (smin < second)):
+        with m.If(q3_valid & svalid & (smin < second)):
             m.d.sync += second.eq(smin)
 
         res = self.result
@@ -257,7 +271,7 @@ class SSDGroup(wiring.Component):
                         m.d.sync += [g2.eq(0), v2.eq(v2 + 1)]
                         with m.If(v2 == NV - 1):
                             m.d.sync += reading.eq(0)
-                with m.If(~reading & ~q1_valid & ~q2_valid):
+                with m.If(~reading & ~q1_valid & ~q2_valid & ~q3_valid):
                     m.d.sync += res.valid.eq(1)
                     m.next = "RESULT"
             with m.State("RESULT"):
@@ -278,3 +292,20 @@ class SSDGroup(wiring.Component):
         ]
         m.d.comb += [getattr(res.payload, k).eq(reg) for k, reg in nb.items()]
         return m
+
+    def _squares(self, m, diffs, squares, en):
+        """Register ``squares[k] = diffs[k]²`` in the cycle ``en`` is high, else hold them."""
+        if self.squares == "multiplier":
+            with m.If(en):
+                m.d.sync += [sq.eq(d * d) for d, sq in zip(diffs, squares)]
+            return
+        # The table is addressed by the difference's 9 bits (two's complement): 511 squares, 8 kbit.
+        # A block RAM has two read ports, so one table serves two differences; "block" keeps
+        # synthesis from building the table out of LUTs.
+        init = [d * d for d in range(256)] + [0] + [d * d for d in range(255, 0, -1)]   # −256 cannot occur
+        for k in range(0, len(diffs), 2):
+            table = Memory(shape=16, depth=512, init=init, attrs={"ram_style": "block"})
+            m.submodules[f"squares_{k // 2}"] = table
+            for d, sq in zip(diffs[k:k + 2], squares[k:k + 2]):
+                port = table.read_port()
+                m.d.comb += [port.addr.eq(d.as_unsigned()), port.en.eq(en), sq.eq(port.data)]

@@ -30,7 +30,9 @@ FX60 = {"lut": 50560, "ff": 50560, "ramb16": 232, "dsp48": 128}
 #: option; the rest of the script is ``synth_xilinx``'s own. Another core on which ABC9 dies the same
 #: way (its log ends at "Running ABC command") is synthesised again with classic ABC, and the table
 #: says so. ABC9 stays the default so that the other cores' figures stay comparable with earlier ones.
-CLASSIC_ABC = {"colour_class", "colour_pipeline", "sensor"}
+CLASSIC_ABC = {"colour_class", "colour_pipeline", "sensor", "sensor_60fps"}
+#: the integrated sensors: the default (the paper's rate at 30 fps) and the 60 fps correlator
+SENSORS = ("sensor", "sensor_60fps")
 
 #: ``synth_xilinx``'s ``map_luts`` step with classic ABC instead of ABC9 (Virtex-4: LUT4).
 _MAP_LUTS_CLASSIC = """\
@@ -50,11 +52,14 @@ class FlowError(Exception):
 
 def _targets():
     from heliovision.hdl.cores import CORES
+    from heliovision.hdl.sensor import PAPER_60FPS, VisionSensor
     from heliovision.hdl.ssd_group import SSDGroup
 
     targets = dict(CORES)
     for lanes in (8, 16):                    # the correlator organisations compared in docs/matcher.md
         targets[f"ssd_group{lanes}"] = lambda lanes=lanes: SSDGroup(lanes)
+    targets["ssd_group_multiplier"] = lambda: SSDGroup(4, "multiplier")
+    targets["sensor_60fps"] = lambda: VisionSensor(640, 480, **PAPER_60FPS)
     return targets
 
 
@@ -251,7 +256,8 @@ def synthesise(name, component=None, parts=False):
     Parameters
     ----------
     name : str
-        Core name (a key of :mod:`heliovision.hdl.cores` or ``ssd_group8``/``ssd_group16``).
+        Core name (a key of :mod:`heliovision.hdl.cores`, ``ssd_group8``, ``ssd_group16``, ``ssd_group_multiplier`` or
+        ``sensor_60fps``).
     component : amaranth component, optional
         The component to synthesise instead of ``name``'s default.
     parts : bool
@@ -316,7 +322,7 @@ def main(argv=None):
     failed = []
     for name in names:
         try:
-            r = results[name] = synthesise(name, parts=(name == "sensor"))
+            r = results[name] = synthesise(name, parts=(name in SENSORS))
         except FlowError as e:
             print(f"{name:20s} FAILED\n{e}", flush=True)
             failed.append(name)
@@ -327,12 +333,12 @@ def main(argv=None):
         print(_row(name, r) + note.get(r["abc"], ""), flush=True)
         OUT.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(results, indent=1, sort_keys=True) + "\n")
-    if "sensor" in names and "sensor" not in failed:
-        r = results["sensor"]
-        print("\nsensor by part (one hierarchical synthesis; '(top)' is the top level's own glue):")
+    for name in (n for n in SENSORS if n in names and n not in failed):
+        r = results[name]
+        print(f"\n{name} by part (one hierarchical synthesis; '(top)' is the top level's own glue):")
         for part, p in sorted(r["parts"].items(), key=lambda kv: -kv[1]["lut"]):
             print("  " + _row(part, p, 18))
-        print(f"sensor against the XC4VFX60 ({FX60['lut']:,} LUT4, {FX60['ramb16']} RAMB16, "
+        print(f"{name} against the XC4VFX60 ({FX60['lut']:,} LUT4, {FX60['ramb16']} RAMB16, "
               f"{FX60['dsp48']} DSP48): {_share(r)}")
         slices = max(r["lut"], r["ff"]) / 2     # a Virtex-4 slice holds two LUT4 and two flip-flops
         print(f"slices: at least {slices:,.0f} of {FX60['lut'] // 2:,} ({200 * slices / FX60['lut']:.1f} %) "

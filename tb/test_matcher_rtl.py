@@ -154,9 +154,9 @@ async def _run(dut):
 run_matcher = cocotb.test()(_run)
 
 
-def _sim(sim, size, groups=1, lanes=4, buffer_depth=8192, **cfg):
+def _sim(sim, size, groups=1, lanes=4, buffer_depth=8192, squares="table", **cfg):
     params = {"width": size[0], "height": size[1], "groups": groups, "lanes": lanes,
-              "buffer_depth": buffer_depth}
+              "buffer_depth": buffer_depth, "squares": squares}
     runner.run(sim, "matcher_system", "heliovision.hdl.sim.harness:MatcherSystem", params, "tb.test_matcher_rtl",
                env={"size": size, "buffer_depth": buffer_depth, **cfg}, extra_sources=[ZBT_SRAM])
 
@@ -168,13 +168,13 @@ SMALL = [70, 40]
 THRESHOLD_100K = int(harris.strength_code(100 << 10))
 
 
-@pytest.mark.parametrize("lanes,groups,depth,pattern,latency", [
-    (4, 1, 8192, "random", 4), (8, 2, 16, "bursty", 2), (16, 2, 8192, "none", 1)])
-def test_rtl_textured_pairs(sim, lanes, groups, depth, pattern, latency):
-    """Three frames moving by (3, −2): both pairs, every group organisation, back-pressure, each
-    SRAM latency."""
-    _sim(sim, SMALL, groups, lanes, depth, frames=3, max_features=8, pattern=pattern, latency=latency,
-         seed=71 + lanes)
+@pytest.mark.parametrize("lanes,groups,depth,squares,pattern,latency", [
+    (4, 1, 8192, "multiplier", "random", 4), (8, 2, 16, "table", "bursty", 2), (16, 2, 8192, "table", "none", 1)])
+def test_rtl_textured_pairs(sim, lanes, groups, depth, squares, pattern, latency):
+    """Three frames moving by (3, −2): both pairs, every group organisation and both ways of
+    squaring, back-pressure, each SRAM latency."""
+    _sim(sim, SMALL, groups, lanes, depth, squares, frames=3, max_features=8, pattern=pattern,
+         latency=latency, seed=71 + lanes)
 
 
 def test_rtl_ties_and_late_features(sim):
