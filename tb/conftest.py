@@ -21,10 +21,12 @@ def pytest_collection_modifyitems(items):
             item.add_marker(pytest.mark.sim)
             # A full 640x480 frame costs 1-4 minutes under Icarus but 15-60 s under Verilator:
             # `make test` runs it on Verilator, `make sim` on both.
-            # The integrated sensor and the free-running long runs likewise: Icarus simulates them at a
-            # few thousand cycles per second.
+            # The integrated sensor, the free-running long runs and the tests marked slow_on_icarus
+            # (the correlator's wide groups) likewise: Icarus simulates them at a few thousand cycles
+            # per second.
             slow = ("vga", "sensor", "freerun")
-            if any(s in item.name for s in slow) and item.callspec.params.get("sim") == "icarus":
+            if ((any(s in item.name for s in slow) or item.get_closest_marker("slow_on_icarus"))
+                    and item.callspec.params.get("sim") == "icarus"):
                 item.add_marker(pytest.mark.long)
 
 

@@ -184,21 +184,25 @@ def test_rtl_ties_and_late_features(sim):
          late_features=True, pattern="random", latency=3, seed=86)
 
 
+@pytest.mark.slow_on_icarus
 def test_rtl_features_at_borders_and_corners(sim):
     """Random positions everywhere (some outside the frame), clamped search areas on every side."""
     _sim(sim, SMALL, 2, 8, 16, frames=2, kind="noise", random_features=9, pattern="random", seed=81)
 
 
+@pytest.mark.slow_on_icarus
 def test_rtl_wide_frame(sim):
     """1021 × 33: a width of 1 modulo 4, x up to the feature word's limit, search areas clamped on
     either side and centred in between."""
     _sim(sim, [1021, 33], 2, 16, frames=2, kind="texture", random_features=20, pattern="light", seed=87)
 
 
+@pytest.mark.slow_on_icarus
 def test_rtl_buffer_overflow_is_counted(sim):
     _sim(sim, SMALL, 2, 8, 16, frames=2, random_features=33, expect_overflow=True, pattern="light", seed=82)
 
 
+@pytest.mark.slow_on_icarus
 def test_rtl_features_of_skipped_pairs_are_discarded(sim):
     """A matcher too slow for the frame rate: the frame store replaces pairs, and the features of
     the frames it skipped are discarded as stale when a later pair is taken."""
@@ -278,6 +282,7 @@ def test_cli_match_model(tmp_path, capsys):
     assert all({"x2_refined", "y2_refined", "refined"} <= set(p) for p in out["pairs"])
 
 
+@pytest.mark.slow_on_icarus
 def test_cli_match_rtl_equals_model(sim, tmp_path, capsys):
     _, a, b = _frame_files(tmp_path)
     # 24 of the 109 features (responses of 102,400 and more): faster

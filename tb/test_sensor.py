@@ -320,8 +320,9 @@ def _sim(sim, params, **cfg):
 @pytest.mark.parametrize("cam_ns", [40, pytest.param(25, marks=pytest.mark.long)])
 def test_sensor_frames_through_the_bus(sim, cam_ns):
     """Four frames of a moving texture with a red and a cyan dot, camera at 25 MHz (and 40 MHz in
-    `make sim`): about 150 k cycles; each build of the whole sensor takes minutes."""
-    _sim(sim, PARAMS, scenario="frames", frames=4, seed=61, threshold=THRESHOLD, cam_ns=cam_ns)
+    `make sim`): about 150 k cycles. The small FIFOs are served at half full; they are also the
+    build of the bad-input test (each build of the whole sensor takes minutes)."""
+    _sim(sim, SMALL_FIFOS, scenario="frames", frames=4, seed=61, threshold=THRESHOLD, cam_ns=cam_ns)
 
 
 def test_sensor_bad_input(sim):
