@@ -154,9 +154,9 @@ async def _run(dut):
 run_matcher = cocotb.test()(_run)
 
 
-def _sim(sim, size, groups=1, lanes=4, buffer_depth=8192, **cfg):
+def _sim(sim, size, groups=1, lanes=4, buffer_depth=8192, squares="table", **cfg):
     params = {"width": size[0], "height": size[1], "groups": groups, "lanes": lanes,
-              "buffer_depth": buffer_depth}
+              "buffer_depth": buffer_depth, "squares": squares}
     runner.run(sim, "matcher_system", "heliovision.hdl.sim.harness:MatcherSystem", params, "tb.test_matcher_rtl",
                env={"size": size, "buffer_depth": buffer_depth, **cfg}, extra_sources=[ZBT_SRAM])
 
@@ -168,13 +168,13 @@ SMALL = [70, 40]
 THRESHOLD_100K = int(harris.strength_code(100 << 10))
 
 
-@pytest.mark.parametrize("lanes,groups,depth,pattern,latency", [
-    (4, 1, 8192, "random", 4), (8, 2, 16, "bursty", 2), (16, 2, 8192, "none", 1)])
-def test_rtl_textured_pairs(sim, lanes, groups, depth, pattern, latency):
-    """Three frames moving by (3, −2): both pairs, every group organisation, back-pressure, each
-    SRAM latency."""
-    _sim(sim, SMALL, groups, lanes, depth, frames=3, max_features=8, pattern=pattern, latency=latency,
-         seed=71 + lanes)
+@pytest.mark.parametrize("lanes,groups,depth,squares,pattern,latency", [
+    (4, 1, 8192, "multiplier", "random", 4), (8, 2, 16, "table", "bursty", 2), (16, 2, 8192, "table", "none", 1)])
+def test_rtl_textured_pairs(sim, lanes, groups, depth, squares, pattern, latency):
+    """Three frames moving by (3, −2): both pairs, every group organisation and both ways of
+    squaring, back-pressure, each SRAM latency."""
+    _sim(sim, SMALL, groups, lanes, depth, squares, frames=3, max_features=8, pattern=pattern,
+         latency=latency, seed=71 + lanes)
 
 
 def test_rtl_ties_and_late_features(sim):
@@ -184,21 +184,25 @@ def test_rtl_ties_and_late_features(sim):
          late_features=True, pattern="random", latency=3, seed=86)
 
 
+@pytest.mark.slow_on_icarus
 def test_rtl_features_at_borders_and_corners(sim):
     """Random positions everywhere (some outside the frame), clamped search areas on every side."""
     _sim(sim, SMALL, 2, 8, 16, frames=2, kind="noise", random_features=9, pattern="random", seed=81)
 
 
+@pytest.mark.slow_on_icarus
 def test_rtl_wide_frame(sim):
     """1021 × 33: a width of 1 modulo 4, x up to the feature word's limit, search areas clamped on
     either side and centred in between."""
     _sim(sim, [1021, 33], 2, 16, frames=2, kind="texture", random_features=20, pattern="light", seed=87)
 
 
+@pytest.mark.slow_on_icarus
 def test_rtl_buffer_overflow_is_counted(sim):
     _sim(sim, SMALL, 2, 8, 16, frames=2, random_features=33, expect_overflow=True, pattern="light", seed=82)
 
 
+@pytest.mark.slow_on_icarus
 def test_rtl_features_of_skipped_pairs_are_discarded(sim):
     """A matcher too slow for the frame rate: the frame store replaces pairs, and the features of
     the frames it skipped are discarded as stale when a later pair is taken."""
@@ -278,6 +282,7 @@ def test_cli_match_model(tmp_path, capsys):
     assert all({"x2_refined", "y2_refined", "refined"} <= set(p) for p in out["pairs"])
 
 
+@pytest.mark.slow_on_icarus
 def test_cli_match_rtl_equals_model(sim, tmp_path, capsys):
     _, a, b = _frame_files(tmp_path)
     # 24 of the 109 features (responses of 102,400 and more): faster
