@@ -116,17 +116,19 @@ class Matcher(wiring.Component):
             with m.Elif(~fifo.w_rdy):
                 m.d.sync += self.overflow.eq(self.overflow + 1)
 
-        # The head feature is taken out of the buffer into registers, with its template test and
-        # search-area corner computed on the way, and the buffer is read again only once the head is
-        # used: so no decision of SCAN feeds the buffer's read logic in the same cycle (timing).
-        entry = BufferEntry()(fifo.r_data)
-        head, head_valid = Signal(BufferEntry()), Signal()
+        # The head feature is taken out of the buffer into registers (`loaded`), its template test
+        # and search-area corner computed from them in the next cycle (`head_valid`), and the buffer
+        # is read again only once the head is used: no decision of SCAN feeds the buffer's read logic,
+        # and no arithmetic follows the buffer's block-RAM output, in the same cycle (timing).
+        head, loaded, head_valid = Signal(BufferEntry()), Signal(), Signal()
         fits, sx, sy = Signal(), Signal(10), Signal(9)
-        m.d.comb += fifo.r_en.eq(~head_valid)
-        with m.If(~head_valid & fifo.r_rdy):
-            x, y = entry.x, entry.y
+        m.d.comb += fifo.r_en.eq(~head_valid & ~loaded)
+        with m.If(~head_valid & ~loaded & fifo.r_rdy):
+            m.d.sync += [head.eq(fifo.r_data), loaded.eq(1)]
+        with m.If(loaded):
+            x, y = head.x, head.y
             m.d.sync += [
-                head.eq(entry), head_valid.eq(1),
+                loaded.eq(0), head_valid.eq(1),
                 fits.eq((x >= T_OFF) & (x + T - T_OFF <= W) & (y >= T_OFF) & (y + T - T_OFF <= H)),
                 sx.eq(Mux(x < SW // 2, 0, Mux(x - SW // 2 > W - SW, W - SW, x - SW // 2))[:10] & ~3),
                 sy.eq(Mux(y < SH // 2, 0, Mux(y - SH // 2 > H - SH, H - SH, y - SH // 2))[:9]),
@@ -154,7 +156,8 @@ class Matcher(wiring.Component):
         req = self.mem.req
         in_search = Signal()
         row, word = Signal(range(SH)), Signal(range(WORDS_PER_ROW))
-        row_addr = Signal(self.addr_bits)
+        row_addr, search_addr = Signal(self.addr_bits), Signal(self.addr_bits)   # search_addr: first search row
+        t_row, s_row = Signal(self.addr_bits), Signal(self.addr_bits)
         m.d.comb += [req.payload.addr.eq(row_addr + word), req.payload.we.eq(0)]
 
         matches, frame_count = self.matches, Signal(16)
@@ -162,7 +165,7 @@ class Matcher(wiring.Component):
 
         head_ok = head_valid & ~older & same
         stale_now, skip_now, take_now = head_valid & older, head_ok & ~fits, head_ok & fits & free
-        empty = ~head_valid & ~fifo.r_rdy
+        empty = ~head_valid & ~loaded & ~fifo.r_rdy
         with m.FSM() as fsm:
             with m.State("IDLE"):
                 with m.If(self.pair.valid):
@@ -181,10 +184,15 @@ class Matcher(wiring.Component):
                     m.next = "START"
                 with m.Elif((head_valid & ~older & ~same) | (empty & (produced != 0) & ~produced[15])):
                     m.next = "DRAIN"
+            # The first template and search rows' addresses from the registered job, the products in
+            # START and the sums in ADDRESS: a multiply and its adds do not fit one cycle, nor one with
+            # the buffer read or the SRAM's ready.
             with m.State("START"):
-                # From the registered job, not from the buffer's output: the multiply and the adds
-                # do not fit the cycle of the buffer read and its compares.
-                m.d.sync += row_addr.eq(t_base + (job.y - T_OFF) * WPR + ((job.x - T_OFF) >> 2))
+                m.d.sync += [t_row.eq((job.y - T_OFF) * WPR), s_row.eq(job.sy * WPR)]
+                m.next = "ADDRESS"
+            with m.State("ADDRESS"):
+                m.d.sync += [row_addr.eq(t_base + t_row + ((job.x - T_OFF) >> 2)),
+                             search_addr.eq(s_base + s_row + (job.sx >> 2))]
                 m.next = "FETCH"
             with m.State("FETCH"):
                 last_word = Mux(in_search, WORDS_PER_ROW - 1, TEMPLATE_WORDS - 1)
@@ -196,8 +204,7 @@ class Matcher(wiring.Component):
                         with m.If(row == last_row):
                             m.d.sync += row.eq(0)
                             with m.If(~in_search):
-                                m.d.sync += [in_search.eq(1),
-                                             row_addr.eq(s_base + job.sy * WPR + (job.sx >> 2))]
+                                m.d.sync += [in_search.eq(1), row_addr.eq(search_addr)]
                             with m.Else():
                                 m.next = "WAIT"
             with m.State("WAIT"):                    # the group has all its words before the next job

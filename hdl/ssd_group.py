@@ -146,27 +146,35 @@ class SSDGroup(wiring.Component):
             m.d.sync += reg.eq(value)
             return reg
 
-        s1 = [delayed(f"s1_{n}", val) for n, val in (("valid", issuing), ("v", v), ("g", g), ("r", r))]
-        # Stage 1: the row segment and template row are out of the memories; their differences are
-        # registered, and squared in stage 1b (block-RAM output, the difference and a multiplier do
-        # not fit one cycle). The square of the signed difference needs no absolute value.
-        seg = Cat(*(port.data for port in s_rd))
+        s0 = [delayed(f"s0_{n}", val) for n, val in (("valid", issuing), ("v", v), ("g", g), ("r", r))]
+        # Stage 0b: the row segment and template row are out of the memories and registered (a block
+        # RAM's output is slow); stage 1: their differences are registered, and squared in stage 1b.
+        # The square of the signed difference needs no absolute value.
+        seg, row = Signal(8 * (L + 7), name="segment"), Signal(8 * T, name="template_row")
+        with m.If(s0[0]):                    # idle stages hold still: less switching (and simulating)
+            m.d.sync += [seg.eq(Cat(*(port.data for port in s_rd))), row.eq(t_rd.data)]
+        s1 = [delayed(f"s1_{n}", val) for n, val in zip(("valid", "v", "g", "r"), s0)]
         ad = [[Signal(signed(9), name=f"d_{ln}_{c}") for c in range(T)] for ln in range(L)]
         sq = [[Signal(16, name=f"sq_{ln}_{c}") for c in range(T)] for ln in range(L)]
         s1b = [delayed(f"s1b_{n}", val) for n, val in zip(("valid", "v", "g", "r"), s1)]
         for ln in range(L):
             for c in range(T):
-                a, b = seg.word_select(ln + c, 8), t_rd.data.word_select(c, 8)
-                with m.If(s1[0]):            # idle stages hold still: less switching (and simulating)
+                a, b = seg.word_select(ln + c, 8), row.word_select(c, 8)
+                with m.If(s1[0]):
                     m.d.sync += ad[ln][c].eq(a - b)
         self._squares(m, [d for row in ad for d in row], [q for row in sq for q in row], s1b[0])
         s2 = [delayed(f"s2_{n}", val) for n, val in zip(("valid", "v", "g", "r"), s1b)]
-        # Stage 2: one template row's contribution per lane.
+        # Stage 2: the squares are registered once more (a block RAM's or a multiplier's output and
+        # an adder tree do not fit one cycle); stage 2b: one template row's contribution per lane.
+        sq2 = [[Signal(16, name=f"sq2_{ln}_{c}") for c in range(T)] for ln in range(L)]
+        with m.If(s2[0]):
+            m.d.sync += [r2.eq(q) for row2, row in zip(sq2, sq) for r2, q in zip(row2, row)]
+        s2b = [delayed(f"s2b_{n}", val) for n, val in zip(("valid", "v", "g", "r"), s2)]
         row_sum = [Signal(19, name=f"row_sum_{ln}") for ln in range(L)]
         for ln in range(L):
-            with m.If(s2[0]):
-                m.d.sync += row_sum[ln].eq(sum(sq[ln]))
-        s3_valid, s3_v, s3_g, s3_r = (delayed(f"s3_{n}", val) for n, val in zip(("valid", "v", "g", "r"), s2))
+            with m.If(s2b[0]):
+                m.d.sync += row_sum[ln].eq(sum(sq2[ln]))
+        s3_valid, s3_v, s3_g, s3_r = (delayed(f"s3_{n}", val) for n, val in zip(("valid", "v", "g", "r"), s2b))
         # Stage 3: accumulate over the template rows; after row 7 the lane's SSD is complete.
         acc = [Signal(SSD_BITS, name=f"acc_{ln}") for ln in range(L)]
         done4, v4, g4 = Signal(), Signal(range(NV)), Signal(range(G))
@@ -260,7 +268,7 @@ class SSDGroup(wiring.Component):
                             with m.If(v == NV - 1):
                                 m.d.sync += issuing.eq(0)
                 # The last SSDs leave stage 4 once the pipeline has drained.
-                with m.If(~issuing & ~s1[0] & ~s1b[0] & ~s2[0] & ~s3_valid & ~done4 & ~done5):
+                with m.If(~issuing & ~s0[0] & ~s1[0] & ~s1b[0] & ~s2[0] & ~s2b[0] & ~s3_valid & ~done4 & ~done5):
                     m.d.sync += [reading.eq(1), f_addr.eq(0), v2.eq(0), g2.eq(0), second.eq(SSD_NONE)]
                     m.d.sync += [reg.eq(SSD_NONE) for reg in nb.values()]
                     m.next = "PASS2"
