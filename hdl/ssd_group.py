@@ -162,13 +162,13 @@ class SSDGroup(wiring.Component):
                 a, b = seg.word_select(ln + c, 8), row.word_select(c, 8)
                 with m.If(s1[0]):
                     m.d.sync += ad[ln][c].eq(a - b)
-        self._squares(m, [d for row in ad for d in row], [q for row in sq for q in row], s1b[0])
+        self._squares(m, [d for lane in ad for d in lane], [q for lane in sq for q in lane], s1b[0])
         s2 = [delayed(f"s2_{n}", val) for n, val in zip(("valid", "v", "g", "r"), s1b)]
         # Stage 2: the squares are registered once more (a block RAM's or a multiplier's output and
         # an adder tree do not fit one cycle); stage 2b: one template row's contribution per lane.
         sq2 = [[Signal(16, name=f"sq2_{ln}_{c}") for c in range(T)] for ln in range(L)]
         with m.If(s2[0]):
-            m.d.sync += [r2.eq(q) for row2, row in zip(sq2, sq) for r2, q in zip(row2, row)]
+            m.d.sync += [dst.eq(src) for lane2, lane in zip(sq2, sq) for dst, src in zip(lane2, lane)]
         s2b = [delayed(f"s2b_{n}", val) for n, val in zip(("valid", "v", "g", "r"), s2)]
         row_sum = [Signal(19, name=f"row_sum_{ln}") for ln in range(L)]
         for ln in range(L):

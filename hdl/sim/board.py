@@ -8,9 +8,11 @@ pins, which meet the part's; its ``faults`` count is the output ``sram_faults``.
 
 import re
 
-#: The part's pins; the core's port for pin ``p`` is ``sram_<p>`` (``heliovision.hdl.zbt.PINS``, the
-#: active-low ones with ``_n``).
-DEVICE_PINS = ("a", "dq", "ce_n", "we_n", "bw_n", "ld_n", "oe_n")
+from heliovision.hdl.zbt import PINS
+
+#: The part's pins; the core's port for pin ``p`` is ``sram_<p>``: :data:`heliovision.hdl.zbt.PINS`,
+#: the active-low controls (all but address and data) with ``_n``.
+DEVICE_PINS = tuple(p if p in ("a", "dq") else f"{p}_n" for p in PINS)
 
 _PORT = re.compile(r"^\s*(input|output|inout)\s+(\[[^\]]+\]\s*)?\\?([\w$.]+)\s*;", re.M)
 
