@@ -45,5 +45,11 @@ class FeatureBudget:
         if abs(ratio) > 0.1:                    # within 7 %: stay, so the threshold does not dither
             # In responses, not codes: the code is linear below 512 and logarithmic above.
             response = float(response_floor(max(self.threshold, 1))) * 2.0 ** (self.gain * ratio)
-            self.threshold = int(min(MAX_CODE, max(1, strength_code(min(round(response), 1 << 31)))))
+            code = int(min(MAX_CODE, max(1, strength_code(min(round(response), 1 << 31)))))
+            # Low codes are single responses: a small step rounds back to the same code, and the
+            # threshold would stay too low (or too high) for good. Far off the target (more than
+            # √2 ×), move one code at least; nearer, a code's step may be too coarse: stay.
+            if code == self.threshold and abs(ratio) > 0.5:
+                code = min(MAX_CODE, code + 1) if ratio > 0 else max(1, code - 1)
+            self.threshold = code
         return self.threshold

@@ -27,6 +27,15 @@ def test_budget_holds_inside_its_band_and_refuses_nonsense():
         FeatureBudget(0)
 
 
+def test_budget_climbs_out_of_the_lowest_codes():
+    """Codes below 512 are single responses: from threshold 1, too many features must still raise
+    the threshold, one code at a time at least."""
+    budget = FeatureBudget(2000, threshold=1)
+    assert budget.update(3000) == 2 and budget.update(3000) == 3
+    assert budget.update(2300) == 3                      # within √2: a code's step may be too coarse
+    assert FeatureBudget(2000, threshold=1).update(0) == 1
+
+
 def test_budget_keeps_drift_on_soft_ground():
     """Optical blur σ 2 px over the rendered ground: the default threshold finds no feature in any
     frame; with a budget of 600 every pair after the first is valid and right to 0.05 px."""
