@@ -20,6 +20,10 @@ from heliovision.hdl.sim import cache, simulators
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 TIMESCALE = ("1ns", "1ps")
+#: cocotb's runner makes every Verilator signal public (``--public-flat-rw``), which keeps the model from
+#: optimising across modules: a whole sensor simulates 3× slower and builds slower. The benches drive
+#: and read only the top level's ports, so only the top module is made visible to VPI.
+VERILATOR_VISIBILITY = ("--no-public-flat-rw", "--public-depth", "1")
 LOG_TAIL = 40
 
 
@@ -66,11 +70,12 @@ def run(sim_name, core, factory, params, test_module, env=None, seed=None, extra
         runner = get_runner(sim.name)
         stamp = build_dir / "built-from.sha1"
         sources += map(pathlib.Path, extra_sources)
-        digest = hashlib.sha1(b"".join(p.read_bytes() for p in sources) + str(sim).encode()).hexdigest()
+        # Lint findings are `make lint`'s business, not the simulation build's.
+        args = ["-Wno-fatal", "-Wno-lint", *VERILATOR_VISIBILITY] if sim.name == "verilator" else []
+        digest = hashlib.sha1(b"".join(p.read_bytes() for p in sources)
+                              + str(sim).encode() + " ".join(args).encode()).hexdigest()
         with cache.locked(build_dir / "build"):
             if not stamp.exists() or stamp.read_text() != digest:
-                # Lint findings are `make lint`'s business, not the simulation build's.
-                args = ["-Wno-fatal", "-Wno-lint"] if sim.name == "verilator" else []
                 if sim.name == "verilator" and waves:
                     args.append("--trace-fst")
                 try:
