@@ -7,6 +7,7 @@ software refinement that define it.
 
 import cv2
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
@@ -33,20 +34,22 @@ def _shifted_pair(dx, dy, seed, h=240, w=320, blur=0.0):
     return np.ascontiguousarray(a), np.ascontiguousarray(b)
 
 
-def _inside_window(pairs, dx, dy, w, h):
+def _inside_window(pairs, dx, dy, w, h, offset=(0, 0)):
     """Features whose true match lies in their search area (others cannot be found by design)."""
-    sx, sy = matcher.search_origin(pairs["x"], pairs["y"], w, h)
+    sx, sy = matcher.search_origin(pairs["x"], pairs["y"], w, h, offset)
     tx, ty = pairs["x"].astype(int) + dx, pairs["y"].astype(int) + dy
     return ((tx - matcher.T_OFF >= sx) & (tx + matcher.T - matcher.T_OFF <= sx + matcher.SW)
             & (ty - matcher.T_OFF >= sy) & (ty + matcher.T - matcher.T_OFF <= sy + matcher.SH))
 
 
-def _spec_pair(a, b, x, y):
+def _spec_pair(a, b, x, y, offset=(0, 0)):
     """docs/matcher.md written out for one feature whose template fits: the pair record as a dict,
-    from the SSD of every position summed in Python-width integers."""
+    from the SSD of every position summed in Python-width integers, the search area centred at
+    (x + dx, y + dy) and clamped."""
     h, w = a.shape
-    sx = max(0, min(x - 32, w - 64)) // 4 * 4
-    sy = max(0, min(y - 16, h - 32))
+    dx, dy = offset
+    sx = max(0, min(x + dx - 32, w - 64)) // 4 * 4
+    sy = max(0, min(y + dy - 16, h - 32))
     t = a[y - 4:y + 4, x - 4:x + 4].astype(int)
     s = b[sy:sy + 32, sx:sx + 64].astype(int)
     ssd = np.array([[int(((s[v:v + 8, u:u + 8] - t) ** 2).sum()) for u in range(57)] for v in range(25)])
@@ -80,23 +83,30 @@ def _frame_pairs(draw):
     n = draw(st.integers(0, 12))
     xs = draw(arrays(np.int64, n, elements=st.integers(0, w - 1)))
     ys = draw(arrays(np.int64, n, elements=st.integers(0, h - 1)))
-    return a, b, xs, ys
+    # Search offsets: none (today's search), small ones that move the area inside these small
+    # frames, and the register's extremes, which clamp every area to a border.
+    (x_lo, x_hi), (y_lo, y_hi) = matcher.OFFSET_X_RANGE, matcher.OFFSET_Y_RANGE
+    offset = draw(st.sampled_from([(0, 0), None, (x_lo, y_hi), (x_hi, y_lo)]))
+    if offset is None:
+        offset = (draw(st.integers(-40, 40)), draw(st.integers(-24, 24)))
+    return a, b, xs, ys, offset
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=80, deadline=None)
 @given(case=_frame_pairs(), chunk=st.integers(1, 8))
 def test_model_equals_the_spec_on_random_frames(case, chunk):
     """The fast model (correlation by OpenCV in float32, window squares, chunks) against the spec's
-    sum per position, on random frames with ties, borders, clamped search areas and skipped features."""
-    a, b, xs, ys = case
+    sum per position, on random frames with ties, borders, clamped search areas, skipped features
+    and search offsets."""
+    a, b, xs, ys, offset = case
     feats = np.zeros(len(xs), [("x", np.int64), ("y", np.int64)])
     feats["x"], feats["y"] = xs, ys
-    pairs, skipped = matcher.match(a, b, feats, chunk=chunk)
+    pairs, skipped = matcher.match(a, b, feats, chunk=chunk, offset=offset)
     h, w = a.shape
     fits = [(x, y) for x, y in zip(xs.tolist(), ys.tolist()) if 4 <= x <= w - 4 and 4 <= y <= h - 4]
     assert skipped == len(xs) - len(fits) and len(pairs) == len(fits)
     for p, (x, y) in zip(pairs, fits):
-        exp = _spec_pair(a, b, x, y)
+        exp = _spec_pair(a, b, x, y, offset)
         assert {k: int(p[k]) for k in exp} == exp
 
 
@@ -108,6 +118,64 @@ def test_model_borders_and_skips():
     assert (pairs["x2"] == pairs["x"]).all() and (pairs["ssd"] == 0).all()   # same frame: zero shift
     sx, sy = matcher.search_origin(np.array([4, 76, 33]), np.array([4, 36, 20]), 80, 40)
     assert sx.tolist() == [0, 16, 0] and sy.tolist() == [0, 8, 4]
+
+
+def test_search_offset_clamps_at_the_borders():
+    """The centre (x + dx, y + dy) is clamped into the frame as the unguided centre is; the column
+    is rounded down to a word after the offset is added."""
+    x, y = np.array([4, 40, 76, 40, 40, 33]), np.array([4, 20, 36, 20, 20, 20])
+    cases = {(0, 0): ([0, 8, 16, 8, 8, 0], [0, 4, 8, 4, 4, 4]),
+             (-1024, -512): ([0] * 6, [0] * 6),
+             (1023, 511): ([16] * 6, [8] * 6),
+             (-5, 3): ([0, 0, 16, 0, 0, 0], [0, 7, 8, 7, 7, 7]),
+             (3, -7): ([0, 8, 16, 8, 8, 4], [0, 0, 8, 0, 0, 0])}
+    for offset, (sx, sy) in cases.items():
+        got = matcher.search_origin(x, y, 80, 40, offset)
+        assert (got[0].tolist(), got[1].tolist()) == (sx, sy), offset
+    for bad in [(1024, 0), (0, -513)]:
+        with pytest.raises(ValueError, match="search offset"):
+            matcher.search_origin(x, y, 80, 40, bad)
+    assert matcher.clamp_offset(5000.0, -700) == (1023, -512)
+
+
+def test_offset_equals_a_shifted_search():
+    """Away from the borders, the offset (dx, dy) with dx a multiple of 4 (so the word rounding is
+    the same) is the unguided search in the frame moved by (−dx, −dy): every SSD equal, the match
+    moved by (dx, dy)."""
+    h, w, dx, dy = 120, 200, -24, 17
+    big = images.make("texture", h + 80, w + 80, 12)
+    a = np.ascontiguousarray(big[40:40 + h, 40:40 + w])
+    b = np.ascontiguousarray(big[43:43 + h, 38:38 + w])
+    moved = np.ascontiguousarray(big[43 + dy:43 + dy + h, 38 + dx:38 + dx + w])
+    feats = harris.features(a)
+    x, y = feats["x"].astype(int), feats["y"].astype(int)
+    inside = (x + min(dx, 0) >= 32) & (x + max(dx, 0) <= w - 32) & (y + min(dy, 0) >= 16) & (y + max(dy, 0) <= h - 16)
+    feats = feats[inside]
+    assert len(feats) > 50
+    guided, _ = matcher.match(a, b, feats, offset=(dx, dy))
+    plain, _ = matcher.match(a, moved, feats)
+    for k in matcher.PAIR_DTYPE.names:
+        want = plain[k].astype(int) + {"x2": dx, "y2": dy}.get(k, 0)
+        assert np.array_equal(guided[k].astype(int), want), k
+
+
+def test_guided_search_finds_a_shift_beyond_the_search_area():
+    """(40, −20) is outside the ±28 × ±12 of the unguided search (only areas clamped at a border
+    reach it); with the offset it is in the middle of the area and ≥ 95 % of the features whose
+    match is in their area recover it."""
+    dx, dy = 40, -20
+    a, b = _shifted_pair(dx, dy, 4)
+    feats = harris.features(a)
+    plain, _ = matcher.match(a, b, feats)
+    guided, _ = matcher.match(a, b, feats, offset=(dx, dy))
+
+    def hit(p):
+        return (p["x2"].astype(int) - p["x"] == dx) & (p["y2"].astype(int) - p["y"] == dy)
+
+    ok = _inside_window(guided, dx, dy, 320, 240, (dx, dy))
+    assert ok.sum() > 200 and hit(guided)[ok].mean() >= 0.95
+    # Measured: 76 % of the features guided (the others' match leaves the frame), 0.2 % unguided.
+    assert _inside_window(plain, dx, dy, 320, 240).mean() < 0.01 and hit(plain).mean() < 0.01
 
 
 def test_model_agrees_with_opencv_matchtemplate():

@@ -2,7 +2,8 @@
 
 For each Harris feature (x, y) of frame k: the 8×8 template of frame k at columns x−4…x+3 and rows
 y−4…y+3, compared by sum of squared differences with every 8×8 window of a 64×32 search area of
-frame k+1; the window with the smallest SSD is the match.
+frame k+1 centred at (x + dx, y + dy) (the pair's search offset, 0 unless the processor guides the
+search); the window with the smallest SSD is the match.
 """
 
 import numpy as np
@@ -20,17 +21,38 @@ PAIR_DTYPE = np.dtype([
     ("left", np.uint32), ("right", np.uint32), ("up", np.uint32), ("down", np.uint32),
     ("up_left", np.uint32), ("up_right", np.uint32), ("down_left", np.uint32), ("down_right", np.uint32),
 ])
+#: Bits of the search offset (dx, dy), two's complement: one more than a feature's x (10) and y (9),
+#: so every search area of any frame the correlator takes (at most 1024 × 512) is reachable.
+OFFSET_X_BITS, OFFSET_Y_BITS = 11, 10
+OFFSET_X_RANGE = (-(1 << (OFFSET_X_BITS - 1)), (1 << (OFFSET_X_BITS - 1)) - 1)      # -1024 … 1023
+OFFSET_Y_RANGE = (-(1 << (OFFSET_Y_BITS - 1)), (1 << (OFFSET_Y_BITS - 1)) - 1)      # -512 … 511
 #: The neighbours of the match in the record, as (du, dv) offsets in the search area.
 NEIGHBOURS = {"left": (-1, 0), "right": (1, 0), "up": (0, -1), "down": (0, 1),
               "up_left": (-1, -1), "up_right": (1, -1), "down_left": (-1, 1), "down_right": (1, 1)}
 
 
-def search_origin(x, y, width, height):
-    """Top-left corner of the search area of a feature: centred, clamped into the frame, and its
-    column rounded down to a multiple of 4 so that each row is 16 whole SRAM words."""
-    sx = np.clip(np.asarray(x, np.int64) - SW // 2, 0, width - SW) // 4 * 4
-    sy = np.clip(np.asarray(y, np.int64) - SH // 2, 0, height - SH)
+def search_origin(x, y, width, height, offset=(0, 0)):
+    """Top-left corner of the search area of a feature: centred at (x + dx, y + dy) for the search
+    ``offset`` (dx, dy), clamped into the frame, and its column rounded down to a multiple of 4 so
+    that each row is 16 whole SRAM words."""
+    dx, dy = check_offset(offset)
+    sx = np.clip(np.asarray(x, np.int64) + dx - SW // 2, 0, width - SW) // 4 * 4
+    sy = np.clip(np.asarray(y, np.int64) + dy - SH // 2, 0, height - SH)
     return sx, sy
+
+
+def check_offset(offset):
+    """The search offset ``(dx, dy)`` as two ints; ``ValueError`` outside :data:`OFFSET_X_RANGE`,
+    :data:`OFFSET_Y_RANGE` (what the register's fields hold)."""
+    dx, dy = (int(v) for v in offset)
+    if not (OFFSET_X_RANGE[0] <= dx <= OFFSET_X_RANGE[1] and OFFSET_Y_RANGE[0] <= dy <= OFFSET_Y_RANGE[1]):
+        raise ValueError(f"search offset ({dx}, {dy}) outside {OFFSET_X_RANGE} x {OFFSET_Y_RANGE}")
+    return dx, dy
+
+
+def clamp_offset(dx, dy):
+    """The nearest search offset the register holds (each component clamped into its range)."""
+    return (int(np.clip(dx, *OFFSET_X_RANGE)), int(np.clip(dy, *OFFSET_Y_RANGE)))
 
 
 def template_fits(x, y, width, height):
@@ -49,14 +71,14 @@ def window_squares(frame):
     return sums[:1 - T, :1 - T]
 
 
-def _surfaces(frame_a, frame_b, x, y, squares):
+def _surfaces(frame_a, frame_b, x, y, squares, offset):
     """:func:`ssd_surfaces` as exact integers in float32 (``squares``: :func:`window_squares` of B,
     as float32)."""
     import cv2
 
     a, b = np.asarray(frame_a), np.asarray(frame_b)
     h, w = a.shape
-    sx, sy = search_origin(x, y, w, h)
+    sx, sy = search_origin(x, y, w, h, offset)
     rows, cols = np.arange(T)[:, None], np.arange(T)[None, :]
     tmpl = a[(y - T_OFF)[:, None, None] + rows, (x - T_OFF)[:, None, None] + cols].astype(np.float32)
     kernels = -2 * tmpl                                   # filter2D computes Σ kernel·s + delta
@@ -69,9 +91,9 @@ def _surfaces(frame_a, frame_b, x, y, squares):
     return out[:, :NV, :NU] + np.lib.stride_tricks.sliding_window_view(squares, (NV, NU))[sy, sx], sx, sy
 
 
-def ssd_surfaces(frame_a, frame_b, x, y):
+def ssd_surfaces(frame_a, frame_b, x, y, offset=(0, 0)):
     """SSD of every template position: ``(N, NV, NU)`` int32 for features that fit (the caller checks),
-    with the search origins ``(sx, sy)``.
+    with the search origins ``(sx, sy)`` (:func:`search_origin` for the search ``offset``).
 
     ``SSD = Σ t² − 2 Σ t·s + Σ s²``, each term exact: ``Σ s²`` from :func:`window_squares` of frame
     B, ``Σ t² − 2 Σ t·s`` per feature by ``cv2.filter2D`` in float32 (kernel ``−2t``, ``delta`` Σ t²).
@@ -81,12 +103,13 @@ def ssd_surfaces(frame_a, frame_b, x, y):
     surfaces against the spec's sum on random frames.
     """
     x, y = np.asarray(x, np.int64), np.asarray(y, np.int64)
-    ssd, sx, sy = _surfaces(frame_a, frame_b, x, y, window_squares(frame_b).astype(np.float32))
+    ssd, sx, sy = _surfaces(frame_a, frame_b, x, y, window_squares(frame_b).astype(np.float32), offset)
     return ssd.astype(np.int32), sx, sy
 
 
-def match(frame_a, frame_b, features, chunk=1024):
-    """Pairs of the features of ``frame_a`` (structured, fields ``x``, ``y``) in ``frame_b``.
+def match(frame_a, frame_b, features, chunk=1024, offset=(0, 0)):
+    """Pairs of the features of ``frame_a`` (structured, fields ``x``, ``y``) in ``frame_b``, each
+    searched in the area :func:`search_origin` gives for the pair's search ``offset`` (dx, dy).
 
     Returns ``(pairs, skipped)``: a :data:`PAIR_DTYPE` array in feature order and the number of
     features whose template does not fit. Ties go to the first position in raster order of the
@@ -94,6 +117,7 @@ def match(frame_a, frame_b, features, chunk=1024):
     neighbours' SSDs (:data:`NEIGHBOURS`) are :data:`SSD_NONE` where they fall outside the search area.
     """
     h, w = np.shape(frame_a)
+    offset = check_offset(offset)
     x, y = np.asarray(features["x"], np.int64), np.asarray(features["y"], np.int64)
     fits = template_fits(x, y, w, h)
     x, y = x[fits], y[fits]
@@ -101,7 +125,7 @@ def match(frame_a, frame_b, features, chunk=1024):
     squares = window_squares(frame_b).astype(np.float32)
     for lo in range(0, len(x), chunk):
         xs, ys = x[lo:lo + chunk], y[lo:lo + chunk]
-        ssd, sx, sy = _surfaces(frame_a, frame_b, xs, ys, squares)
+        ssd, sx, sy = _surfaces(frame_a, frame_b, xs, ys, squares, offset)
         n = len(xs)
         k = np.arange(n)
         best = ssd.reshape(n, -1).argmin(axis=1)        # argmin returns the first of equal minima

@@ -19,11 +19,18 @@ from heliovision.hdl.model.streak import streaks
 
 @dataclasses.dataclass
 class Config:
-    """The sensor's configuration registers: Harris threshold, ``(8, 6)`` colour table and enables."""
+    """The sensor's configuration registers: Harris threshold, ``(8, 6)`` colour table and enables,
+    and the correlator's search offset ``(dx, dy)`` (``SEARCH_OFFSET``).
+
+    In a list of one per frame, entry k is what frame k was admitted with, except ``search_offset``:
+    entry k's is the offset of pair (k−1, k), the register's value when the correlator takes that
+    pair, which is once frame k is stored (``docs/sensor.md``).
+    """
 
     threshold: int
     table: np.ndarray
     enable: int
+    search_offset: tuple = (0, 0)
 
 
 @dataclasses.dataclass
@@ -31,7 +38,8 @@ class Frame:
     """What the processor reads about frame ``k``: the matches of pair (k−1, k) (none for the first
     frame), the features of frame k−1 ``skipped`` by the correlator (template outside the frame),
     the streak records of frame k, the features detected in it (the model's; the processor does not
-    read them), and ``counters`` (status registers as read; empty from the model)."""
+    read them), ``counters`` (status registers as read; empty from the model) and the
+    ``search_offset`` (dx, dy) pair (k−1, k) was matched with."""
 
     k: int
     matches: np.ndarray
@@ -39,6 +47,7 @@ class Frame:
     streaks: np.ndarray
     features: np.ndarray
     counters: dict = dataclasses.field(default_factory=dict)
+    search_offset: tuple = (0, 0)
 
 
 def run(frames, config):
@@ -53,9 +62,9 @@ def run(frames, config):
         if previous is None:
             pairs, skipped = np.zeros(0, matcher.PAIR_DTYPE), 0
         else:
-            pairs, skipped = matcher.match(previous[0], gray, previous[1])
+            pairs, skipped = matcher.match(previous[0], gray, previous[1], offset=config.search_offset)
         recs = streaks(classify(rgb2hsv(rgb), config.table, config.enable))
-        out.append(Frame(k, pairs, skipped, recs, feats))
+        out.append(Frame(k, pairs, skipped, recs, feats, search_offset=tuple(config.search_offset)))
         previous = (gray, feats)
     return out
 
