@@ -3,7 +3,7 @@
 Spec: ``docs/matcher.md``; golden model ``hdl/model/matcher.py``; one group is ``hdl/ssd_group.py``.
 """
 
-from amaranth import Cat, Module, Mux, Signal
+from amaranth import Cat, Module, Mux, Signal, signed
 from amaranth.lib import data, stream, wiring
 from amaranth.lib.fifo import SyncFIFOBuffered
 from amaranth.lib.wiring import In, Out
@@ -11,7 +11,7 @@ from amaranth.lib.wiring import In, Out
 from heliovision.hdl.frame_store import PairLayout
 from heliovision.hdl.harris import FeatureRecord
 from heliovision.hdl.model.frame_store import slot_geometry
-from heliovision.hdl.model.matcher import SH, SW, T_OFF, T
+from heliovision.hdl.model.matcher import OFFSET_X_BITS, OFFSET_Y_BITS, SH, SW, T_OFF, T
 from heliovision.hdl.pixel import check_geometry
 from heliovision.hdl.sram import ADDR_BITS, client_port
 from heliovision.hdl.ssd_group import TEMPLATE_WORDS, WORDS_PER_ROW, JobLayout, MatchLayout, SSDGroup
@@ -31,8 +31,9 @@ class Matcher(wiring.Component):
     records of ``features``, from 0 at reset). When the frame store offers a pair (k, k + 1) it
     takes it, discards buffered features of frames before k (``stale``), and for each feature of
     frame k in order: skips it if its template leaves the frame (``skipped``), otherwise reads its
-    template from slot k and its search area from slot k + 1 through ``mem`` into the next group
-    in rotation (waiting until that group is free). Matches leave in feature order. When the
+    template from slot k and its search area from slot k + 1 (centred at the feature moved by the
+    search offset the pair was taken with) through ``mem`` into the next group in rotation
+    (waiting until that group is free). Matches leave in feature order. When the
     first feature of a later frame, or the ``eof`` of frame k, is reached and every group is done,
     ``pair_done`` and ``done`` pulse and ``frame_matches`` holds the frame's number of matches.
 
@@ -59,6 +60,9 @@ class Matcher(wiring.Component):
         Harris features; always ready.
     pair : In(stream.Signature(PairLayout()))
         Frame pairs from :class:`heliovision.hdl.frame_store.FrameStore`.
+    search_dx, search_dy : In(signed(11)), In(signed(10))
+        Search offset (guided search, ``docs/matcher.md``): sampled when a pair is taken, and used
+        for every feature of that pair.
     pair_done : Out(1)
         Pulse: the pair taken last is finished; the frame store may reuse its slots.
     mem : Out(client_port())
@@ -91,6 +95,7 @@ class Matcher(wiring.Component):
         super().__init__({
             "features": In(stream.Signature(FeatureRecord())),
             "pair": In(stream.Signature(PairLayout(addr_bits))), "pair_done": Out(1),
+            "search_dx": In(signed(OFFSET_X_BITS)), "search_dy": In(signed(OFFSET_Y_BITS)),
             "mem": Out(client_port(addr_bits)),
             "matches": Out(stream.Signature(MatchLayout())), "done": Out(1),
             "template_frame": Out(16), "frame_matches": Out(16),
@@ -116,6 +121,17 @@ class Matcher(wiring.Component):
             with m.Elif(~fifo.w_rdy):
                 m.d.sync += self.overflow.eq(self.overflow + 1)
 
+        # The pair's search offset as clamp bounds, registered when the pair is taken:
+        # x + dx − 32 < 0 is x < lo_x and x + dx − 32 > W − 64 is x > hi_x, so the head stage below
+        # compares x with two registers and subtracts one, in parallel, as it did with constants:
+        # no adder in front of the clamp (timing).
+        lo_x, hi_x = Signal(signed(12), init=SW // 2), Signal(signed(12), init=W - SW // 2)
+        lo_y, hi_y = Signal(signed(11), init=SH // 2), Signal(signed(11), init=H - SH // 2)
+        taking = Signal()                            # a pair is taken in this cycle
+        with m.If(taking):
+            m.d.sync += [lo_x.eq(SW // 2 - self.search_dx), hi_x.eq(W - SW // 2 - self.search_dx),
+                         lo_y.eq(SH // 2 - self.search_dy), hi_y.eq(H - SH // 2 - self.search_dy)]
+
         # The head feature is taken out of the buffer into registers (`loaded`), its template test
         # and search-area corner computed from them in the next cycle (`head_valid`), and the buffer
         # is read again only once the head is used: no decision of SCAN feeds the buffer's read logic,
@@ -130,9 +146,13 @@ class Matcher(wiring.Component):
             m.d.sync += [
                 loaded.eq(0), head_valid.eq(1),
                 fits.eq((x >= T_OFF) & (x + T - T_OFF <= W) & (y >= T_OFF) & (y + T - T_OFF <= H)),
-                sx.eq(Mux(x < SW // 2, 0, Mux(x - SW // 2 > W - SW, W - SW, x - SW // 2))[:10] & ~3),
-                sy.eq(Mux(y < SH // 2, 0, Mux(y - SH // 2 > H - SH, H - SH, y - SH // 2))[:9]),
+                sx.eq(Mux(x < lo_x, 0, Mux(x > hi_x, W - SW, x - lo_x))[:10] & ~3),
+                sy.eq(Mux(y < lo_y, 0, Mux(y > hi_y, H - SH, y - lo_y))[:9]),
             ]
+        # A head loaded before its pair was taken has its corner from the previous pair's offset:
+        # taking a pair sends it through the head stage again (one cycle per pair, none per feature).
+        with m.If(taking & (loaded | head_valid)):
+            m.d.sync += [loaded.eq(1), head_valid.eq(0)]
         t_frame = Signal(16)
         t_base, s_base = Signal(self.addr_bits), Signal(self.addr_bits)
         age = Signal(16)                             # head's frame minus the pair's, modulo 2¹⁶
@@ -221,6 +241,7 @@ class Matcher(wiring.Component):
         scan = fsm.ongoing("SCAN")
         m.d.comb += [
             self.pair.ready.eq(fsm.ongoing("IDLE")),
+            taking.eq(fsm.ongoing("IDLE") & self.pair.valid),
             req.valid.eq(fsm.ongoing("FETCH")),
             self.pair_done.eq(fsm.ongoing("DRAIN") & all_idle),
         ]

@@ -53,9 +53,10 @@ def scenario(cfg):
     return frames, feats
 
 
-def expected_matches(frames, feats, t):
-    """The model's ``(pairs, skipped)`` for the features of frame ``t`` matched into ``t + 1``."""
-    return matcher.match(frames[t], frames[t + 1], {"x": feats[t][:, 0], "y": feats[t][:, 1]})
+def expected_matches(frames, feats, t, offset=(0, 0)):
+    """The model's ``(pairs, skipped)`` for the features of frame ``t`` matched into ``t + 1`` with
+    the search ``offset``."""
+    return matcher.match(frames[t], frames[t + 1], {"x": feats[t][:, 0], "y": feats[t][:, 1]}, offset=offset)
 
 
 async def _run(dut):
@@ -86,6 +87,32 @@ async def _run(dut):
     await tb.reset()
 
     done = []                                    # (template frame, matches) of every done pulse
+    # Search offsets, one per pair matched, in order. Each is set as the previous pair's done
+    # pulses, before the matcher can take the next pair, as a processor guiding the search sets
+    # it; once a pair's first match leaves, the inputs change to a random value, which that pair
+    # must not see (the offset is the one it was taken with).
+    offsets = [tuple(o) for o in cfg.get("offsets", [[0, 0]])]
+    junk = np.random.default_rng(cfg["seed"] + 1)
+
+    def set_offset(dx, dy):
+        dut.search_dx.value = dx & ((1 << matcher.OFFSET_X_BITS) - 1)
+        dut.search_dy.value = dy & ((1 << matcher.OFFSET_Y_BITS) - 1)
+
+    set_offset(*offsets[0])
+
+    async def steer():
+        while True:
+            await RisingEdge(dut.done)
+            set_offset(*offsets[min(len(done) + 1, len(offsets) - 1)])
+
+    async def disturb():
+        while True:
+            await RisingEdge(dut.matches__valid)
+            set_offset(int(junk.integers(*matcher.OFFSET_X_RANGE)), int(junk.integers(*matcher.OFFSET_Y_RANGE)))
+
+    if len(offsets) > 1 or offsets[0] != (0, 0):
+        cocotb.start_soon(steer())
+        cocotb.start_soon(disturb())
 
     async def watch_done():
         while True:
@@ -126,10 +153,11 @@ async def _run(dut):
     fields = list(matcher.PAIR_DTYPE.names)
 
     pos, skipped, processed = 0, 0, []
-    for t, count in done:
-        exp, skip = expected_matches(frames, kept, t)
+    for j, (t, count) in enumerate(done):
+        offset = offsets[min(j, len(offsets) - 1)]
+        exp, skip = expected_matches(frames, kept, t, offset)
         compare_values(f"matches of frame {t}", len(exp), count)
-        compare_records(f"matches of frame {t} (latency {latency})", exp,
+        compare_records(f"matches of frame {t} (latency {latency}, search offset {offset})", exp,
                         {k: v[pos:pos + count] for k, v in got.items()}, fields)
         pos, skipped = pos + count, skipped + skip
         processed.append(t)
@@ -168,13 +196,22 @@ SMALL = [70, 40]
 THRESHOLD_100K = int(harris.strength_code(100 << 10))
 
 
-@pytest.mark.parametrize("lanes,groups,depth,squares,pattern,latency", [
-    (4, 1, 8192, "multiplier", "random", 4), (8, 2, 16, "table", "bursty", 2), (16, 2, 8192, "table", "none", 1)])
-def test_rtl_textured_pairs(sim, lanes, groups, depth, squares, pattern, latency):
+@pytest.mark.parametrize("lanes,groups,depth,squares,pattern,latency,offsets", [
+    (4, 1, 8192, "multiplier", "random", 4, None), (8, 2, 16, "table", "bursty", 2, None),
+    (16, 2, 8192, "table", "none", 1, None),
+    (16, 2, 8192, "table", "random", 3, [[20, -14], [-1024, 511], [6, -3]])],
+    ids=["4-1-8192-multiplier-random-4", "8-2-16-table-bursty-2", "16-2-8192-table-none-1",
+         "16-2-8192-table-random-3-offsets"])
+def test_rtl_textured_pairs(sim, lanes, groups, depth, squares, pattern, latency, offsets):
     """Three frames moving by (3, −2): both pairs, every group organisation and both ways of
-    squaring, back-pressure, each SRAM latency."""
-    _sim(sim, SMALL, groups, lanes, depth, squares, frames=3, max_features=8, pattern=pattern,
-         latency=latency, seed=71 + lanes)
+    squaring, back-pressure, each SRAM latency; with ``offsets``, four frames moving by (−6, 8) and
+    a search offset per pair (in 70 × 40 frames most areas clamp to a border: the extremes clamp
+    all of them), changed between pairs and disturbed while a pair is matched. Of its 23 matches,
+    6 differ from those without dy, 2 from those without dx, and 1 (the first feature of the
+    second pair, buffered before that pair was taken) from the previous pair's offset."""
+    extra = {"offsets": offsets, "frames": 4, "shift": [-6, 8], "min_features": 20} if offsets else {"frames": 3}
+    _sim(sim, SMALL, groups, lanes, depth, squares, max_features=8, pattern=pattern,
+         latency=latency, seed=71 + lanes, **extra)
 
 
 def test_rtl_ties_and_late_features(sim):
@@ -191,10 +228,13 @@ def test_rtl_features_at_borders_and_corners(sim):
 
 
 @pytest.mark.slow_on_icarus
-def test_rtl_wide_frame(sim):
+@pytest.mark.parametrize("offsets", [None, [[-300, 9], [445, -20]]], ids=["centred", "offsets"])
+def test_rtl_wide_frame(sim, offsets):
     """1021 × 33: a width of 1 modulo 4, x up to the feature word's limit, search areas clamped on
-    either side and centred in between."""
-    _sim(sim, [1021, 33], 2, 16, frames=2, kind="texture", random_features=20, pattern="light", seed=87)
+    either side and centred in between; with ``offsets``, two pairs whose areas are moved by
+    −300 and +445 columns (and clamped where that leaves the frame), each word phase of x + dx."""
+    extra = {"offsets": offsets, "frames": 3} if offsets else {"frames": 2}
+    _sim(sim, [1021, 33], 2, 16, kind="texture", random_features=20, pattern="light", seed=87, **extra)
 
 
 @pytest.mark.slow_on_icarus
