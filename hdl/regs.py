@@ -16,7 +16,7 @@ import dataclasses
 
 from heliovision.hdl.model.colour_class import MAX_CLASSES
 from heliovision.hdl.model.harris import DEFAULT_THRESHOLD
-from heliovision.hdl.model.matcher import NEIGHBOURS, SSD_BITS
+from heliovision.hdl.model.matcher import NEIGHBOURS, OFFSET_X_BITS, OFFSET_Y_BITS, SSD_BITS
 
 #: Image-tap sources in TAP.SOURCE order (code k + 1; 0 is off): the images of the paper's Fig. 2 the
 #: sensor makes (``hdl/tap.py``).
@@ -24,7 +24,7 @@ TAP_SOURCES = ("gray", "hsv", "mask", "rank", "harris")
 #: Interrupt causes in IRQ_PENDING (bits 0 up).
 IRQ_CAUSES = 5
 SENSOR_ID = 0x48564953          # "HVIS"
-VERSION = 0x00010000            # 1.0.0: major, minor, patch bytes (top to bottom, patch in bits 7:0)
+VERSION = 0x00010100            # 1.1.0 (1.1: SEARCH_OFFSET): major, minor, patch bytes (patch in bits 7:0)
 #: A match record (``MatchLayout``: x, y, x2, y2, then ssd, second and the neighbours) in 32-bit
 #: words of the match FIFO, least significant first.
 MATCH_WORDS = -(-(10 + 9 + 10 + 9 + SSD_BITS * (2 + len(NEIGHBOURS))) // 32)
@@ -131,6 +131,11 @@ def _registers():
                  "their frame is dropped too)"),
         Register("GATE_TIMEOUTS", 0x054, "ro", "frames admitted after the cores failed to finish the previous "
                  "one within the frame gate's timeout"),
+        Register("SEARCH_OFFSET", 0x058, "rw", "correlator search offset (guided search, docs/matcher.md): each "
+                 "feature's search area is centred at (x + DX, y + DY), then clamped into the frame (next pair: "
+                 "sampled when the correlator takes a pair, as frame k is stored for pair (k-1, k))", (
+                     Field("DX", 0, OFFSET_X_BITS, "horizontal offset, two's complement, -1024..1023"),
+                     Field("DY", 16, OFFSET_Y_BITS, "vertical offset, two's complement, -512..511"))),
     ]
     for k in range(MAX_CLASSES):
         base = 0x080 + 8 * k

@@ -188,7 +188,12 @@ class VisionSensor(wiring.Component):
                                                  addr_bits=self.addr_bits, squares=self.squares)
         connect(m, harris.features, matcher.features)
         connect(m, store.pair, matcher.pair)
-        m.d.comb += store.pair_done.eq(matcher.pair_done)
+        # The matcher samples the offset as it takes a pair, not at the frame gate: a processor that
+        # writes it after the MATCHES of pair (k-2, k-1), while frame k is stored, guides pair (k-1, k).
+        dx, dy = regs.BY_NAME["SEARCH_OFFSET"].fields
+        m.d.comb += [store.pair_done.eq(matcher.pair_done),
+                     matcher.search_dx.eq(bank.search_offset.bit_select(dx.lsb, dx.width)),
+                     matcher.search_dy.eq(bank.search_offset.bit_select(dy.lsb, dy.width))]
         m.submodules.sram = sram = SRAMController(self.addr_bits)
         connect(m, store.mem, sram.a.req)
         m.d.comb += [sram.a.resp.ready.eq(1), sram.latency.eq(bank.control[4:7])]

@@ -28,16 +28,19 @@ MAX_FRAMES = 100_000
 
 @dataclasses.dataclass
 class Config:
-    """The sensor's configuration: Harris ``threshold`` and the colour classes, as ``classes`` (class
+    """The sensor's configuration: Harris ``threshold``, the colour classes, as ``classes`` (class
     dicts as in a classes file, ``docs/cli.md``) or as a threshold ``table`` and ``enable`` mask
-    (:func:`heliovision.sw.classes.read_classes`); neither: the paper's red and cyan."""
+    (:func:`heliovision.sw.classes.read_classes`; neither: the paper's red and cyan), and the
+    correlator's ``search_offset`` (dx, dy) (register SEARCH_OFFSET, ``docs/matcher.md``)."""
 
     threshold: int = DEFAULT_THRESHOLD
     classes: list = None
     table: np.ndarray = None
     enable: int = None
+    search_offset: tuple = (0, 0)
 
     def model_config(self):
+        from heliovision.hdl.model import matcher
         from heliovision.hdl.model.colour_class import threshold_table
         from heliovision.sw.classes import DEFAULT_CLASSES, read_classes
 
@@ -47,7 +50,7 @@ class Config:
             table, enable = threshold_table(self.classes)
         else:
             _, table, enable = read_classes(str(DEFAULT_CLASSES))
-        return model.Config(self.threshold, table, enable)
+        return model.Config(self.threshold, table, enable, matcher.check_offset(self.search_offset))
 
 
 @dataclasses.dataclass
@@ -147,7 +150,8 @@ def run(frames, config=None, backend="model", groups=4, lanes=4, tap=None, fps=3
     frames : sequence of numpy.ndarray
         ``(H, W, 3)`` uint8 frames, all of one size.
     config : Config, or a list of one per frame (model only: the configuration each frame is
-        admitted with, as a processor that changes it between frames sets it)
+        admitted with, as a processor that changes it between frames sets it; entry k's
+        ``search_offset`` is the one of pair (k−1, k), :class:`heliovision.hdl.model.sensor.Config`)
     backend : {"model", "icarus", "verilator"}
     groups, lanes : int
         Correlator organisation of the RTL (the model's results do not depend on it).
@@ -191,7 +195,10 @@ def run(frames, config=None, backend="model", groups=4, lanes=4, tap=None, fps=3
     cap = run_rtl(backend, "sensor", frames, writes(config, tap), groups=groups, lanes=lanes,
                   frame_cycles=frame_cycles, **params)
     h, w = frames[0].shape[:2]
-    return Run(served(cap.records["reads"], len(frames), w, h), backend,
+    results = served(cap.records["reads"], len(frames), w, h)
+    for f in results:               # written before the first frame: every pair was matched with it
+        f.search_offset = tuple(config.search_offset)
+    return Run(results, backend,
                tap_frames(cap.records["tap"], w, h, tap) if tap else [], simulation_report(cap))
 
 
@@ -204,8 +211,16 @@ def writes(config, tap=None):
     for k, (hl, hh, sl, sh, vl, vh) in enumerate(np.asarray(cfg.table).tolist()):
         out += [(f"CLASS{k}_HS", hl | hh << 8 | sl << 16 | sh << 24), (f"CLASS{k}_V", vl | vh << 8)]
     out += [("CLASS_ENABLE", cfg.enable), ("TAP", TAP_SOURCES.index(tap) + 1 if tap else 0),
-            ("IRQ_ENABLE", (1 << IRQ_CAUSES) - 1)]
+            ("SEARCH_OFFSET", offset_word(*cfg.search_offset)), ("IRQ_ENABLE", (1 << IRQ_CAUSES) - 1)]
     return out
+
+
+def offset_word(dx, dy):
+    """The SEARCH_OFFSET register's value for the search offset ``(dx, dy)`` (two's complement fields)."""
+    from heliovision.hdl.regs import BY_NAME
+
+    fx, fy = BY_NAME["SEARCH_OFFSET"].fields
+    return (dx & ((1 << fx.width) - 1)) << fx.lsb | (dy & ((1 << fy.width) - 1)) << fy.lsb
 
 
 def served(reads, n_frames, width, height):
