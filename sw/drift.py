@@ -5,15 +5,16 @@ edge of its search area, ambiguous or not refinable is often wrong in a way that
 wrong matches (edge matches of a turn all sit on the same edge) and biases the estimate — feeding
 them all gave 2.8 % rotation error where the gated pairs give 0.04 % (issue 13):
 
-- ``edge``: the minimum lies on the border of the 57 × 25 template positions of the search area, so
-  the true minimum may lie outside it;
+- ``edge``: the minimum lies on the border of the 57 × 25 template positions of the search area (as
+  the pair's search offset placed it), so the true minimum may lie outside it;
 - ``ambiguous``: ``ssd`` is not below ``max_ratio`` times ``second``, the best SSD outside the 3 × 3
   neighbourhood (repeated texture);
 - ``unrefinable``: the quadratic fit of :func:`heliovision.sw.subpixel.refine` has no minimum.
 
 The pairs left go to :func:`heliovision.sw.similarity.estimate_similarity` with their sub-pixel
 positions in frame k+1. :class:`Accumulator` composes the per-pair similarities into the camera's
-motion since frame 0 and sums the path lengths that the paper's Fig. 5 reports.
+motion since frame 0 and sums the path lengths that the paper's Fig. 5 reports. :func:`guide_offset`
+turns a pair's similarity into the correlator's search offset for the next pair (guided search).
 """
 
 import dataclasses
@@ -78,8 +79,9 @@ class Gated:
         return {name: int(np.count_nonzero(self.gate == code)) for code, name in enumerate(GATE_NAMES)}
 
 
-def gate(pairs, width, height, max_ratio=0.8):
-    """Gate correlator pairs (:data:`heliovision.hdl.model.matcher.PAIR_DTYPE`) of a frame ``width × height``.
+def gate(pairs, width, height, max_ratio=0.8, offset=(0, 0)):
+    """Gate correlator pairs (:data:`heliovision.hdl.model.matcher.PAIR_DTYPE`) of a frame ``width × height``
+    matched with the search ``offset`` (dx, dy).
 
     Returns
     -------
@@ -87,7 +89,7 @@ def gate(pairs, width, height, max_ratio=0.8):
     """
     pairs = np.asarray(pairs, matcher.PAIR_DTYPE)
     x, y = pairs["x"].astype(np.int64), pairs["y"].astype(np.int64)
-    sx, sy = matcher.search_origin(x, y, width, height)
+    sx, sy = matcher.search_origin(x, y, width, height, offset)
     u = pairs["x2"].astype(np.int64) - matcher.T_OFF - sx
     v = pairs["y2"].astype(np.int64) - matcher.T_OFF - sy
     edge = (u <= 0) | (u >= matcher.NU - 1) | (v <= 0) | (v >= matcher.NV - 1)
@@ -122,6 +124,8 @@ class PairResult:
         RANSAC inliers among the ``ok`` pairs.
     rms_px : float or None
         RMS transfer error of the inliers.
+    search_offset : tuple
+        The correlator's search offset (dx, dy) the pair was matched with.
     """
 
     k: int
@@ -133,6 +137,7 @@ class PairResult:
     gates: dict
     inliers: int
     rms_px: float | None
+    search_offset: tuple = (0, 0)
 
     def to_dict(self, width, height):
         """JSON-ready fields (``docs/cli.md``, ``heliovision drift``)."""
@@ -146,6 +151,7 @@ class PairResult:
             "dx": shift[0], "dy": shift[1],
             "features": self.features, "matches": self.matches, "used": self.gates["ok"],
             "gates": dict(self.gates), "inliers": self.inliers, "rms_px": self.rms_px,
+            "search_offset": [int(v) for v in self.search_offset],
         }
 
 
@@ -160,7 +166,20 @@ def centre_shift(similarity, width, height):
     return float(d[0]), float(d[1])
 
 
-def estimate_pair(k, pairs, features, width, height, settings=None):
+def guide_offset(similarity, width, height):
+    """The search offset for the next pair from this pair's similarity: the motion of the frame's
+    centre (:func:`centre_shift`), to the nearest pixel (halves up) and clamped to what the
+    SEARCH_OFFSET register holds.
+
+    One offset serves every feature of the pair, so it is the centre's motion: under a turn or a
+    scale change the features away from the centre move by more or less than it (per-feature
+    prediction is not built, ``docs/matcher.md``).
+    """
+    dx, dy = centre_shift(similarity, width, height)
+    return matcher.clamp_offset(np.floor(dx + 0.5), np.floor(dy + 0.5))
+
+
+def estimate_pair(k, pairs, features, width, height, settings=None, offset=(0, 0)):
     """Gate the pairs of ``k-1 → k`` and estimate their similarity: a :class:`PairResult`.
 
     Parameters
@@ -169,11 +188,14 @@ def estimate_pair(k, pairs, features, width, height, settings=None):
         Correlator pairs, :data:`heliovision.hdl.model.matcher.PAIR_DTYPE`.
     features : int
         Features detected in frame k-1.
+    offset : tuple
+        The search offset (dx, dy) the correlator matched the pair with (for the edge gate).
     """
     settings = settings or Settings()
-    g = gate(pairs, width, height, settings.max_ratio)
+    g = gate(pairs, width, height, settings.max_ratio, offset)
     counts = g.counts()
-    base = dict(k=k, features=int(features), matches=len(pairs), gates=counts)
+    base = dict(k=k, features=int(features), matches=len(pairs), gates=counts,
+                search_offset=tuple(int(v) for v in offset))
     if features < settings.min_features:
         return PairResult(valid=False, reason=f"too few features: {features} in frame {k - 1}, "
                           f"{settings.min_features} needed", similarity=None, inliers=0, rms_px=None, **base)

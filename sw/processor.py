@@ -53,6 +53,10 @@ class Settings:
         Variance of a dot's measured centre (pixels²): a blob's centroid is good to a few tenths of a
         pixel (measured on rendered dots, ``tb/test_processor.py``), so 1 px² lets the filter follow
         a turning dot; the tracker's own default (4) assumes a 2 px error.
+    guided : bool
+        Guided search: after each valid pair, set the correlator's search offset for the next pair
+        to that pair's centre motion (:func:`heliovision.sw.drift.guide_offset`), so that motion
+        beyond the search area's ±12 rows and ±28 columns is tracked once one pair was found.
     """
 
     drift: _drift.Settings = dataclasses.field(default_factory=_drift.Settings)
@@ -62,6 +66,7 @@ class Settings:
     reference: object = None
     target: bool = True
     r_inlier: float = 1.0
+    guided: bool = False
 
 
 @dataclasses.dataclass(frozen=True)
@@ -142,6 +147,9 @@ class Processor:
         self._auto_reference = ref is None
         self._sequence = 0
         self._started = False
+        #: The search offset (dx, dy) the processor sets for the next pair: (0, 0) unless guided,
+        #: then the centre motion of the last valid pair (kept over invalid pairs).
+        self.search_offset = (0, 0)
 
     def _packet(self, report):
         data = autopilot_link.encode(report, self._sequence)
@@ -157,8 +165,10 @@ class Processor:
             # gave a pair or was skipped (template outside the frame); an RTL run reports no list.
             features = len(frame.matches) + int(frame.skipped)
             pair = _drift.estimate_pair(frame.k, frame.matches, features, self.width, self.height,
-                                        self.settings.drift)
+                                        self.settings.drift, frame.search_offset)
             self.accumulator.add(pair.similarity if pair.valid else None)
+            if self.settings.guided and pair.valid:
+                self.search_offset = _drift.guide_offset(pair.similarity, self.width, self.height)
             packets += self._packet(drift_report(pair))
         self._started = True
         dots, target = dict.fromkeys(DOTS), None
@@ -220,6 +230,10 @@ def process(frames, config=None, settings=None, backend="model", chunk=16, budge
         then go to the sensor one at a time; an RTL backend sees each pair at the later frame's
         threshold, the model at the thresholds each frame had).
 
+    With ``settings.guided`` the frames also go to the sensor one at a time, each pair with the
+    search offset the loop set after the pair before it, as a processor that writes SEARCH_OFFSET
+    after reading pair (k−2, k−1) has it used for pair (k−1, k) (``docs/sensor.md``).
+
     Yields
     ------
     FrameResult
@@ -228,22 +242,32 @@ def process(frames, config=None, settings=None, backend="model", chunk=16, budge
 
     loop, previous, base, batch = None, None, 0, []
     config = config or sensor.Config()
+    guided = settings is not None and settings.guided
     if budget is not None:
-        chunk, budget.threshold = 1, config.threshold
-    thresholds = []                                   # of the previous and the current frame
+        budget.threshold = config.threshold
+    stepwise = budget is not None or guided           # each frame's configuration follows the last
+    if stepwise:
+        chunk = 1
+    configs = []                                      # of the previous and the current frame
 
     def flush():
         nonlocal previous, base
         given = ([previous] if previous is not None else []) + batch
-        if budget is None:
+        if not stepwise:
             out = sensor.run(given, config, backend=backend).frames
         else:
-            thresholds[:] = thresholds[-1:] + [budget.threshold]
-            cfgs = [dataclasses.replace(config, threshold=t) for t in thresholds[-len(given):]]
+            cfg = config
+            if budget is not None:
+                cfg = dataclasses.replace(cfg, threshold=budget.threshold)
+            if guided:
+                cfg = dataclasses.replace(cfg, search_offset=loop.search_offset)
+            configs[:] = configs[-1:] + [cfg]
+            cfgs = configs[-len(given):]
             out = sensor.run(given, cfgs if backend == "model" else cfgs[-1], backend=backend).frames
             last = out[-1]
-            budget.update(len(last.features) if last.features is not None
-                          else last.counters.get("HARRIS_FRAME_FEATURES", budget.target))
+            if budget is not None:
+                budget.update(len(last.features) if last.features is not None
+                              else last.counters.get("HARRIS_FRAME_FEATURES", budget.target))
         skip = 1 if previous is not None else 0
         results = []
         for f in out[skip:]:

@@ -237,19 +237,25 @@ def start_view(name, texture, width=WIDTH, height=HEIGHT):
 
 def drift_sequence(name, texture=None, camera=None, count=None, width=WIDTH, height=HEIGHT, seed=0):
     """Render one drift experiment: a :class:`Sequence` of ``count + 1`` frames (default: all pairs)."""
-    texture = ground(seed=seed) if texture is None else texture
-    camera = camera or Camera(seed=seed)
     truth = motions(name)[:count]
     # Motions are defined on the 640x480 frame; on another frame size about that frame's centre.
     if (width, height) != (WIDTH, HEIGHT):
         truth = [about_centre(s.scale, s.rotation_deg, *_centre_free_translation(s), width, height)
                  for s in truth]
+    return motion_sequence(truth, texture, camera, width, height, seed, name)
+
+
+def motion_sequence(truth, texture=None, camera=None, width=WIDTH, height=HEIGHT, seed=0, name="translation"):
+    """Render frames that move by the similarities ``truth`` (frame k to k+1, on this frame size)
+    from the start view of experiment ``name``: a :class:`Sequence` of ``len(truth) + 1`` frames."""
+    texture = ground(seed=seed) if texture is None else texture
+    camera = camera or Camera(seed=seed)
     view = start_view(name, texture, width, height)
     frames = [render(texture, view, camera, width, height, 0)]
     for k, s in enumerate(truth):
         view = _compose(view, s)
         frames.append(render(texture, view, camera, width, height, k + 1))
-    return Sequence(name, frames, truth)
+    return Sequence(name, frames, list(truth))
 
 
 def _centre_free_translation(s):

@@ -71,6 +71,28 @@ def test_drift_json_csv_plot_packets(capfd, rotation, tmp_path):
     assert code == 0 and "accumulated: rotation" in out
 
 
+def test_drift_guided_follows_20_px_per_frame(capfd, tmp_path):
+    """``drift --guided``: 20 px down per frame at 320x240 (beyond the search area's ±12 rows);
+    guided, every pair is valid and right and the pairs after the first are searched 20 rows down;
+    unguided, the pairs after the first are wrong or invalid."""
+    w, h = 320, 240
+    truth = [scenes.about_centre(ty=20.0, width=w, height=h)] * 3
+    seq = scenes.motion_sequence(truth, scenes.ground(1024, seed=5), scenes.Camera(seed=5), w, h, seed=5)
+    folder = _write(tmp_path / "down", seq.frames)
+    code, out, _ = run(capfd, "drift", folder, "--guided", "--json")
+    res = json.loads(out)
+    assert code == 0 and res["guided"] and res["valid_pairs"] == 3
+    assert [p["search_offset"] for p in res["pairs"]] == [[0, 0], [0, 20], [0, 20]]
+    assert all(abs(p["dy"] - 20) < 0.1 and abs(p["dx"]) < 0.1 for p in res["pairs"])
+    assert res["accumulated"]["dy"] == pytest.approx(60, abs=0.2)
+    code, out, _ = run(capfd, "drift", folder, "--json")
+    res = json.loads(out)
+    assert code == 0 and not res["guided"]
+    assert all(not p["valid"] or abs(p["dy"] - 20) > 5 for p in res["pairs"][1:])
+    code, out, _ = run(capfd, "drift", folder, "--guided")
+    assert code == 0 and "(model, guided search): 3 valid pairs" in out
+
+
 def test_drift_reports_invalid_pairs_with_their_reason(capfd, tmp_path):
     flat = [np.full((H, W, 3), 100, np.uint8)] * 3
     code, out, _ = run(capfd, "drift", _write(tmp_path / "flat", flat), "--json")

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from heliovision.hdl.model import matcher
-from heliovision.sw import drift, scenes, sensor
+from heliovision.sw import drift, processor, scenes, sensor
 from heliovision.sw.similarity import Similarity
 
 W, H = 320, 240
@@ -120,3 +120,57 @@ def test_centre_shift_of_a_turn_is_zero():
     s = scenes.about_centre(rotation_deg=30, width=W, height=H)
     assert drift.centre_shift(s, W, H) == pytest.approx((0.0, 0.0), abs=1e-9)
     assert drift.centre_shift(Similarity(1, 0, 2, 3), W, H) == pytest.approx((2.0, 3.0))
+
+
+def test_edge_gate_uses_the_offset_centre():
+    """A match 20 rows below its feature is beyond the unguided area's last row, but in the middle of
+    the area of a pair searched with the offset (0, 20)."""
+    p = np.zeros(1, matcher.PAIR_DTYPE)
+    p["x"], p["y"], p["x2"], p["y2"] = 100, 100, 100, 120
+    p["ssd"], p["second"] = 10, 1000
+    for n in matcher.NEIGHBOURS:
+        p[n] = 200
+    assert drift.gate(p, W, H).gate[0] == drift.EDGE
+    assert drift.gate(p, W, H, offset=(0, 20)).gate[0] == drift.OK
+
+
+def test_guide_offset_rounds_and_clamps():
+    assert drift.guide_offset(Similarity(1, 0, 2.5, -3.5), W, H) == (3, -3)        # halves up
+    assert drift.guide_offset(Similarity(1, 0, -0.4, 19.6), W, H) == (0, 20)
+    assert drift.guide_offset(Similarity(1, 0, 5000, -5000), W, H) == (1023, -512)   # the register's range
+    turn = scenes.about_centre(rotation_deg=5, tx=-7, width=W, height=H)
+    assert drift.guide_offset(turn, W, H) == (-7, 0)                                 # the centre's motion
+
+
+#: Issue 13 item 3's target: 20 px down per frame, beyond the unguided search's ±12 rows.
+VERTICAL_PAIRS, VERTICAL_PX = 8, 20.0
+
+
+@functools.lru_cache(maxsize=None)
+def _vertical(guided):
+    truth = [scenes.about_centre(ty=VERTICAL_PX, width=W, height=H)] * VERTICAL_PAIRS
+    seq = scenes.motion_sequence(truth, _ground(), scenes.Camera(seed=5), W, H, seed=5)
+    settings = processor.Settings(target=False, guided=guided)
+    return [r.drift for r in processor.process(seq.frames, settings=settings)][1:]
+
+
+def test_guided_search_tracks_20_px_per_frame():
+    """With guided search every pair of 20 px per frame is valid; each pair after the first is
+    searched 20 rows down and good to hundredths of a pixel (measured: at most 0.021 px, 89 to 102
+    RANSAC inliers). The first pair is unguided: it is found by the features of the top rows, whose
+    search areas are clamped to the frame's first 32 rows and so reach 20 rows down (5 inliers;
+    0.075 px).
+
+    Without guidance, the interior features' true matches lie outside their areas: of the 8 pairs
+    only the first is right; RANSAC finds a consensus of 4 or 5 among the others' wrong matches
+    (they are reported valid), 24 to 38 px from the truth, so the accumulated motion is lost."""
+    want = (0.0, VERTICAL_PX)
+    guided, plain = _vertical(True), _vertical(False)
+    assert [p.search_offset for p in guided] == [(0, 0)] + [(0, 20)] * (VERTICAL_PAIRS - 1)
+    for p in guided:
+        assert p.valid and p.gates["ok"] > (80 if p.k > 1 else 20)
+        got = drift.centre_shift(p.similarity, W, H)
+        assert np.hypot(got[0] - want[0], got[1] - want[1]) < (0.05 if p.k > 1 else 0.1), (p.k, got)
+    errors = [np.hypot(*np.subtract(drift.centre_shift(p.similarity, W, H), want)) if p.valid else np.inf
+              for p in plain]
+    assert errors[0] < 0.1 and min(errors[1:]) > 5, errors

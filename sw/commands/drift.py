@@ -37,6 +37,9 @@ def add_arguments(parser):
                         help="RANSAC inlier distance in pixels (default: 1)")
     parser.add_argument("--max-ratio", type=float, default=0.8,
                         help="a match is ambiguous unless ssd < RATIO * second (default 0.8)")
+    parser.add_argument("--guided", action="store_true",
+                        help="guided search: centre each pair's search areas on the features moved by the last "
+                             "valid pair's motion (tracks motion beyond the search area's +-12 rows, +-28 columns)")
 
 
 def check_output(path, suffix, what):
@@ -139,11 +142,11 @@ def run(args):
     frames = load_frames(args)
     h, w = frames[0].shape[:2]
     settings = processor.Settings(drift=drift.Settings(max_ratio=args.max_ratio, threshold=args.ransac_threshold),
-                                  target=False)
+                                  target=False, guided=args.guided)
     results = run_loop(args, frames, settings, NAME)
     rows = pair_rows(results, w, h)
     final = results[-1].accumulated
-    out = {"width": w, "height": h, "frames": len(frames), "backend": args.backend,
+    out = {"width": w, "height": h, "frames": len(frames), "backend": args.backend, "guided": args.guided,
            "valid_pairs": final["valid_pairs"], "invalid_pairs": final["invalid_pairs"],
            "accumulated": {k: v for k, v in final.items() if k != "pose"}, "pose": final["pose"], "pairs": rows}
     from heliovision.sw.plots import drift_figure
@@ -179,7 +182,8 @@ def csv_text(rows):
 
 
 def text(result):
-    lines = [f"{result['frames']} frames of {result['width']}x{result['height']} ({result['backend']}): "
+    lines = [f"{result['frames']} frames of {result['width']}x{result['height']} ({result['backend']}"
+             f"{', guided search' if result.get('guided') else ''}): "
              f"{result['valid_pairs']} valid pairs, {result['invalid_pairs']} invalid",
              f"{'k':>5} {'scale':>8} {'rot deg':>8} {'dx':>8} {'dy':>8} {'feat':>5} {'match':>5} {'used':>5} "
              f"{'inl':>5}  accumulated rot/scale/dx/dy"]
