@@ -199,7 +199,9 @@ THRESHOLD_100K = int(harris.strength_code(100 << 10))
 @pytest.mark.parametrize("lanes,groups,depth,squares,pattern,latency,offsets", [
     (4, 1, 8192, "multiplier", "random", 4, None), (8, 2, 16, "table", "bursty", 2, None),
     (16, 2, 8192, "table", "none", 1, None),
-    (16, 2, 8192, "table", "random", 3, [[20, -14], [-1024, 511], [6, -3]])],
+    # Two minutes under Icarus (make sim), seconds under Verilator (make test).
+    pytest.param(16, 2, 8192, "table", "random", 3, [[20, -14], [-1024, 511], [6, -3]],
+                 marks=pytest.mark.slow_on_icarus)],
     ids=["4-1-8192-multiplier-random-4", "8-2-16-table-bursty-2", "16-2-8192-table-none-1",
          "16-2-8192-table-random-3-offsets"])
 def test_rtl_textured_pairs(sim, lanes, groups, depth, squares, pattern, latency, offsets):
