@@ -120,11 +120,15 @@ class Matcher(wiring.Component):
         # and search-area corner computed from them in the next cycle (`head_valid`), and the buffer
         # is read again only once the head is used: no decision of SCAN feeds the buffer's read logic,
         # and no arithmetic follows the buffer's block-RAM output, in the same cycle (timing).
+        # The buffer's output is first copied into a plain register (`entry`): the block RAMs are far
+        # from the logic and slow out of the clock, so nothing else shares that cycle (timing).
         head, loaded, head_valid = Signal(BufferEntry()), Signal(), Signal()
+        entry, fetched = Signal.like(fifo.r_data), Signal()
         fits, sx, sy = Signal(), Signal(10), Signal(9)
-        m.d.comb += fifo.r_en.eq(~head_valid & ~loaded)
-        with m.If(~head_valid & ~loaded & fifo.r_rdy):
-            m.d.sync += [head.eq(fifo.r_data), loaded.eq(1)]
+        m.d.comb += fifo.r_en.eq(~head_valid & ~loaded & ~fetched)
+        m.d.sync += [entry.eq(fifo.r_data), fetched.eq(fifo.r_en & fifo.r_rdy)]
+        with m.If(fetched):
+            m.d.sync += [head.eq(entry), loaded.eq(1)]
         with m.If(loaded):
             x, y = head.x, head.y
             m.d.sync += [
@@ -165,7 +169,7 @@ class Matcher(wiring.Component):
 
         head_ok = head_valid & ~older & same
         stale_now, skip_now, take_now = head_valid & older, head_ok & ~fits, head_ok & fits & free
-        empty = ~head_valid & ~loaded & ~fifo.r_rdy
+        empty = ~head_valid & ~loaded & ~fetched & ~fifo.r_rdy
         with m.FSM() as fsm:
             with m.State("IDLE"):
                 with m.If(self.pair.valid):

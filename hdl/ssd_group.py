@@ -206,6 +206,10 @@ class SSDGroup(wiring.Component):
         # follows the word down the pipeline. The word is registered out of the RAM (q2) and the
         # lanes' minimum once more (q3) before it meets `second` (timing).
         v2, g2 = Signal(range(NV)), Signal(range(G))
+        # The read position relative to the minimum is counted, not subtracted: lane 0's column
+        # offset pu = (g2 << lane_shift) − bu and the row offset pv = v2 − bv, so every neighbour and
+        # distance decision below is a comparison with a constant (timing).
+        pu, pv = Signal(signed(8)), Signal(signed(7))
         reading = Signal()
         q1_valid = delayed("q1_valid", reading)
         q2_valid = delayed("q2_valid", q1_valid)
@@ -219,17 +223,13 @@ class SSDGroup(wiring.Component):
         nb = {k: Signal(SSD_BITS, name=k) for k in NEIGHBOURS}
         cands = []
         for ln in range(L):
-            # Named signals: an Amaranth expression used several times is emitted once per use.
-            du, dv = Signal(signed(8), name=f"du_{ln}"), Signal(signed(7), name=f"dv_{ln}")
-            u = (g2 << lane_shift) + ln
-            m.d.comb += [du.eq(Cat(u, Const(0, 1)).as_signed() - Cat(bu, Const(0, 1)).as_signed()),
-                         dv.eq(Cat(v2, Const(0, 1)).as_signed() - Cat(bv, Const(0, 1)).as_signed())]
-            ok = delayed(f"ok_{ln}", u < NU)
-            far = delayed(f"far_{ln}", (du < -1) | (du > 1) | (dv < -1) | (dv > 1))
+            inside = g2 <= (NU - 1 - ln) >> lane_shift                  # (g2 << lane_shift) + ln < NU
+            ok = delayed(f"ok_{ln}", inside)
+            far = delayed(f"far_{ln}", (pu < -1 - ln) | (pu > 1 - ln) | (pv < -1) | (pv > 1))
             val = word.word_select(ln, SSD_BITS)
             cands.append((val, delayed(f"cand_{ln}", ok & far), Const(0, 1)))
             for k, (eu, ev) in NEIGHBOURS.items():
-                at = delayed(f"at_{k}_{ln}", (u < NU) & (du == eu) & (dv == ev))
+                at = delayed(f"at_{k}_{ln}", inside & (pu == eu - ln) & (pv == ev))
                 with m.If(q2_valid & delayed(f"at2_{k}_{ln}", at)):
                     m.d.sync += nb[k].eq(val)
         smin, svalid, _ = (delayed(f"pass2_{n}", val) for n, val in zip(("min", "valid", "index"),
@@ -269,14 +269,15 @@ class SSDGroup(wiring.Component):
                                 m.d.sync += issuing.eq(0)
                 # The last SSDs leave stage 4 once the pipeline has drained.
                 with m.If(~issuing & ~s0[0] & ~s1[0] & ~s1b[0] & ~s2[0] & ~s2b[0] & ~s3_valid & ~done4 & ~done5):
-                    m.d.sync += [reading.eq(1), f_addr.eq(0), v2.eq(0), g2.eq(0), second.eq(SSD_NONE)]
+                    m.d.sync += [reading.eq(1), f_addr.eq(0), v2.eq(0), g2.eq(0), second.eq(SSD_NONE),
+                                 pu.eq(-bu), pv.eq(-bv)]
                     m.d.sync += [reg.eq(SSD_NONE) for reg in nb.values()]
                     m.next = "PASS2"
             with m.State("PASS2"):
                 with m.If(reading):
-                    m.d.sync += [f_addr.eq(f_addr + 1), g2.eq(g2 + 1)]
+                    m.d.sync += [f_addr.eq(f_addr + 1), g2.eq(g2 + 1), pu.eq(pu + L)]
                     with m.If(g2 == G - 1):
-                        m.d.sync += [g2.eq(0), v2.eq(v2 + 1)]
+                        m.d.sync += [g2.eq(0), v2.eq(v2 + 1), pu.eq(-bu), pv.eq(pv + 1)]
                         with m.If(v2 == NV - 1):
                             m.d.sync += reading.eq(0)
                 with m.If(~reading & ~q1_valid & ~q2_valid & ~q3_valid):
