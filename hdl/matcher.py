@@ -135,9 +135,9 @@ class Matcher(wiring.Component):
         # The head feature is taken out of the buffer into registers (`loaded`), its template test
         # and search-area corner computed from them in the next cycle (`head_valid`), and the buffer
         # is read again only once the head is used: no decision of SCAN feeds the buffer's read logic,
-        # and no arithmetic follows the buffer's block-RAM output, in the same cycle (timing).
-        # The buffer's output is first copied into a plain register (`entry`): the block RAMs are far
-        # from the logic and slow out of the clock, so nothing else shares that cycle (timing).
+        # and no arithmetic follows the buffer's block-RAM output, in the same cycle: that output is
+        # first copied into a plain register (`entry`, `fetched`), as the block RAMs are slow out of
+        # the clock and far from the logic (timing).
         head, loaded, head_valid = Signal(BufferEntry()), Signal(), Signal()
         entry, fetched = Signal.like(fifo.r_data), Signal()
         fits, sx, sy = Signal(), Signal(10), Signal(9)
