@@ -28,6 +28,11 @@ def pytest_collection_modifyitems(items):
             if ((any(s in item.name for s in slow) or item.get_closest_marker("slow_on_icarus"))
                     and item.callspec.params.get("sim") == "icarus"):
                 item.add_marker(pytest.mark.long)
+            # A cocotb bench that drives a whole VGA frame from Python, a pixel per edge, takes a
+            # minute on either simulator; `make test` covers the same line buffers with its
+            # largest-geometry tests (1024 wide, 512 tall), `make sim` runs the frame.
+            if item.originalname == "test_rtl_full_vga_frame":
+                item.add_marker(pytest.mark.long)
 
 
 def pytest_report_header(config):
