@@ -5,9 +5,9 @@ Spec: ``docs/matcher.md``; golden model ``hdl/model/matcher.py``; one group is `
 
 from amaranth import Cat, Module, Mux, Signal, signed
 from amaranth.lib import data, stream, wiring
-from amaranth.lib.fifo import SyncFIFOBuffered
 from amaranth.lib.wiring import In, Out
 
+from heliovision.hdl.banked_fifo import BankedFIFO
 from heliovision.hdl.frame_store import PairLayout
 from heliovision.hdl.harris import FeatureRecord
 from heliovision.hdl.model.frame_store import slot_geometry
@@ -110,7 +110,7 @@ class Matcher(wiring.Component):
 
         # The feature buffer: features tagged with their frame; eof records only advance the count.
         # One entry of the buffer is the head register (below).
-        m.submodules.buffer = fifo = SyncFIFOBuffered(width=BufferEntry().size, depth=self.buffer_depth - 1)
+        m.submodules.buffer = fifo = BankedFIFO(width=BufferEntry().size, depth=self.buffer_depth - 1)
         in_frame = Signal(16)
         rec = self.features.payload
         m.d.comb += [self.features.ready.eq(1), fifo.w_data.eq(Cat(rec.word.x, rec.word.y, in_frame)),
@@ -135,16 +135,15 @@ class Matcher(wiring.Component):
         # The head feature is taken out of the buffer into registers (`loaded`), its template test
         # and search-area corner computed from them in the next cycle (`head_valid`), and the buffer
         # is read again only once the head is used: no decision of SCAN feeds the buffer's read logic,
-        # and no arithmetic follows the buffer's block-RAM output, in the same cycle: that output is
-        # first copied into a plain register (`entry`, `fetched`), as the block RAMs are slow out of
-        # the clock and far from the logic (timing).
+        # and no arithmetic follows the buffer's block-RAM output, in the same cycle: the buffer
+        # gives an entry the cycle after it is taken (`fetched`), from registers (timing).
         head, loaded, head_valid = Signal(BufferEntry()), Signal(), Signal()
-        entry, fetched = Signal.like(fifo.r_data), Signal()
+        fetched = Signal()
         fits, sx, sy = Signal(), Signal(10), Signal(9)
         m.d.comb += fifo.r_en.eq(~head_valid & ~loaded & ~fetched)
-        m.d.sync += [entry.eq(fifo.r_data), fetched.eq(fifo.r_en & fifo.r_rdy)]
+        m.d.sync += fetched.eq(fifo.r_en & fifo.r_rdy)
         with m.If(fetched):
-            m.d.sync += [head.eq(entry), loaded.eq(1)]
+            m.d.sync += [head.eq(fifo.r_data), loaded.eq(1)]
         with m.If(loaded):
             x, y = head.x, head.y
             m.d.sync += [
