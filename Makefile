@@ -36,7 +36,8 @@ $(VENV)/.pnr: $(VENV)/.synth
 	touch $@
 
 ## make test: the whole suite (golden models, software, cocotb on SIM=all|icarus|verilator),
-## except the full-frame runs under Icarus, which take minutes each
+## except the runs of minutes each (pytest marker `long`: full frames and the whole sensor under Icarus,
+## the per-pixel cocotb VGA frames), which make sim runs
 test: venv
 	$(VPY) -m pytest -n $(JOBS) -m "not long" tb
 
