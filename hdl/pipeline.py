@@ -1,9 +1,16 @@
-"""Fixed-latency pipelines between two streams that stall as a whole."""
+"""Fixed-latency pipelines: stages between two streams that stall as a whole, and free-running registers."""
 
 from types import SimpleNamespace
 
 from amaranth import Shape, Signal
 from amaranth.hdl import Value
+
+
+def registered(m, name, value):
+    """``value`` one cycle later, through a register named ``name`` that loads every cycle."""
+    reg = Signal(Shape.cast(Value.cast(value).shape()), name=name)
+    m.d.sync += reg.eq(value)
+    return reg
 
 
 class Pipeline:

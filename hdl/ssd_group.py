@@ -4,12 +4,15 @@ Spec: ``docs/matcher.md``; golden model ``hdl/model/matcher.py``; the dispatcher
 is ``hdl/matcher.py``.
 """
 
+from functools import partial
+
 from amaranth import Cat, Const, Module, Mux, Signal, signed
 from amaranth.lib import data, stream, wiring
 from amaranth.lib.memory import Memory
 from amaranth.lib.wiring import In, Out
 
 from heliovision.hdl.model.matcher import NEIGHBOURS, NU, NV, SH, SSD_BITS, SSD_NONE, SW, T_OFF, T
+from heliovision.hdl.pipeline import registered
 
 WORDS_PER_ROW = SW // 4          # 16 SRAM words per search-area row
 TEMPLATE_WORDS = 3               # an 8-pixel template row spans at most 3 words
@@ -42,21 +45,24 @@ def group_geometry(lanes):
     return -(-NU // lanes), lanes // 4 + 2
 
 
-def _argmin(m, items, name):
+def _argmin(m, items, name, registered=None):
     """Tree minimum of ``(value, valid, index)`` triples; of equal values the earlier item wins.
 
-    Every node is a named signal: nested expressions would be emitted again at each use.
+    Every node is a named signal: nested expressions would be emitted again at each use. The nodes of
+    level ``registered`` (0 = the first compares), if given, are registers: the tree takes one cycle
+    more and that much less logic per cycle.
     """
     level = 0
     while len(items) > 1:
+        domain = m.d.sync if level == registered else m.d.comb
         paired = []
         for k, (a, b) in enumerate(zip(items[0::2], items[1::2])):
             at = f"{name}_{level}_{k}"
             node = (Signal.like(a[0], name=f"{at}_min"), Signal(name=f"{at}_valid"),
                     Signal.like(a[2], name=f"{at}_index"))
             take_b = b[1] & (~a[1] | (b[0] < a[0]))
-            m.d.comb += [node[0].eq(Mux(take_b, b[0], a[0])), node[1].eq(a[1] | b[1]),
-                         node[2].eq(Mux(take_b, b[2], a[2]))]
+            domain += [node[0].eq(Mux(take_b, b[0], a[0])), node[1].eq(a[1] | b[1]),
+                       node[2].eq(Mux(take_b, b[2], a[2]))]
             paired.append(node)
         items = paired + ([items[-1]] if len(items) % 2 else [])
         level += 1
@@ -141,10 +147,7 @@ class SSDGroup(wiring.Component):
             m.d.comb += port.addr.eq((rows << 4) + (g << (lane_shift - 2)) + j)
         m.d.comb += t_rd.addr.eq(r)
 
-        def delayed(name, value):
-            reg = Signal.like(value, name=name)
-            m.d.sync += reg.eq(value)
-            return reg
+        delayed = partial(registered, m)
 
         s0 = [delayed(f"s0_{n}", val) for n, val in (("valid", issuing), ("v", v), ("g", g), ("r", r))]
         # Stage 0b: the row segment and template row are out of the memories and registered (a block
@@ -203,8 +206,8 @@ class SSDGroup(wiring.Component):
 
         # Pass 2: the stored surface, one word (lanes SSDs) per cycle. Which lanes are the minimum's
         # neighbours depends only on the position counters: it is decided in the cycle of the read and
-        # follows the word down the pipeline. The word is registered out of the RAM (q2) and the
-        # lanes' minimum once more (q3) before it meets `second` (timing).
+        # follows the word down the pipeline. The word is registered out of the RAM (q2), the lanes'
+        # tree of minima halfway down (q3) and its minimum (q4) before it meets `second` (timing).
         v2, g2 = Signal(range(NV)), Signal(range(G))
         # The read position relative to the minimum is counted, not subtracted: lane 0's column
         # offset pu = (g2 << lane_shift) − bu and the row offset pv = v2 − bv, so every neighbour and
@@ -214,6 +217,7 @@ class SSDGroup(wiring.Component):
         q1_valid = delayed("q1_valid", reading)
         q2_valid = delayed("q2_valid", q1_valid)
         q3_valid = delayed("q3_valid", q2_valid)
+        q4_valid = delayed("q4_valid", q3_valid)
         m.d.comb += f_wr.addr.eq(f_addr)
         m.d.comb += f_rd.addr.eq(f_addr)
         word = Signal.like(f_rd.data, name="surface_word")
@@ -232,9 +236,10 @@ class SSDGroup(wiring.Component):
                 at = delayed(f"at_{k}_{ln}", inside & (pu == eu - ln) & (pv == ev))
                 with m.If(q2_valid & delayed(f"at2_{k}_{ln}", at)):
                     m.d.sync += nb[k].eq(val)
+        half = ((L - 1).bit_length() - 1) // 2                         # the tree's levels split 1+1, 2+1, 2+2
         smin, svalid, _ = (delayed(f"pass2_{n}", val) for n, val in zip(("min", "valid", "index"),
-                                                                         _argmin(m, cands, "pass2")))
-        with m.If(q3_valid & svalid & (smin < second)):
+                                                                         _argmin(m, cands, "pass2", half)))
+        with m.If(q4_valid & svalid & (smin < second)):
             m.d.sync += second.eq(smin)
 
         res = self.result
@@ -280,7 +285,7 @@ class SSDGroup(wiring.Component):
                         m.d.sync += [g2.eq(0), v2.eq(v2 + 1), pu.eq(-bu), pv.eq(pv + 1)]
                         with m.If(v2 == NV - 1):
                             m.d.sync += reading.eq(0)
-                with m.If(~reading & ~q1_valid & ~q2_valid & ~q3_valid):
+                with m.If(~reading & ~q1_valid & ~q2_valid & ~q3_valid & ~q4_valid):
                     m.d.sync += res.valid.eq(1)
                     m.next = "RESULT"
             with m.State("RESULT"):

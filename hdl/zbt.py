@@ -7,10 +7,11 @@ wrapper puts every pin in an I/O-block flip-flop (``lib.io.FFBuffer``) and delay
 its output enable so that both reach the bus in the cycle the part samples them.
 """
 
-from amaranth import Module, Signal
+from amaranth import Module
 from amaranth.lib import io, wiring
 from amaranth.lib.wiring import In
 
+from heliovision.hdl.pipeline import registered
 from heliovision.hdl.sram import ADDR_BITS, sram_bus
 
 #: The pins, by the names :class:`ZBTBus` takes them under, and their widths: ``a`` address, ``dq``
@@ -68,13 +69,7 @@ class ZBTBus(wiring.Component):
         # Write data and its output enable: two cycles behind the command, then the pin flip-flop.
         data, drive = bus.wdata, write
         for k in range(self.WRITE_DELAY):
-            data, drive = self._delay(m, data, f"wdata_{k}"), self._delay(m, drive, f"wdrive_{k}")
+            data, drive = registered(m, f"wdata_{k}", data), registered(m, f"wdrive_{k}", drive)
         m.submodules.dq_pin = dq = io.FFBuffer("io", pins["dq"])
         m.d.comb += [dq.o.eq(data), dq.oe.eq(drive), bus.rdata.eq(dq.i)]
         return m
-
-    @staticmethod
-    def _delay(m, value, name):
-        reg = Signal(len(value), name=name)
-        m.d.sync += reg.eq(value)
-        return reg
