@@ -7,6 +7,7 @@ from amaranth.lib.wiring import In, Out
 from amaranth.utils import ceil_log2
 
 from heliovision.hdl.model.colour_class import MAX_CLASSES
+from heliovision.hdl.pipeline import registered
 from heliovision.hdl.pixel import check_geometry, pixel_stream
 
 
@@ -98,7 +99,7 @@ def find_streaks(m, i, o, status, width, height, depth):
     ix, iy = Signal(range(W)), Signal(range(H))
     prev = Signal(C)                        # class bits of the previous pixel of this line
     first = Signal(data.ArrayLayout(xw, C))
-    acc = Signal(32)                        # records queued for the current frame (one cycle behind)
+    acc = Signal(32)                        # records queued for the current frame (two cycles behind)
 
     px = i.payload
     mask = px.data
@@ -128,12 +129,15 @@ def find_streaks(m, i, o, status, width, height, depth):
     # different rates, and a wide net assembled from parts is slow in event-driven simulators.
     event = Cat(row, col, ended_prev, ended_here, pm, first)
     assert len(event) == layout.size and list(layout)[-1][0] == "firsts"
-    n_ends = wire("n_ends", _popcount(ends))
     push = wire("push", good & (ends != 0))
-    # Gated so that the wide queue word only changes when it is written (simulation speed).
-    m.d.comb += [fifo.w_data.eq(Mux(push, event, 0)), fifo.w_en.eq(push),
-                 i.ready.eq(1), status.error.eq(error)]
-    queued = wire("queued", Mux(push & fifo.w_rdy, n_ends, 0))
+    # The queue is written from registers, one cycle after the pixel: its write data would otherwise
+    # follow the run and framing logic in the same cycle (timing). The word only changes when an
+    # event is pushed (simulation speed).
+    w_push, w_ends = registered(m, "w_push", push), registered(m, "w_ends", _popcount(ends))
+    w_event = Signal.like(event, name="w_event")
+    with m.If(push):
+        m.d.sync += w_event.eq(event)
+    m.d.comb += [fifo.w_data.eq(w_event), fifo.w_en.eq(w_push), i.ready.eq(1), status.error.eq(error)]
 
     with m.If(good):
         m.d.sync += [prev.eq(Mux(px.eol, 0, mask)), k.eq(Mux(start, 0, k) + 1),
@@ -153,8 +157,9 @@ def find_streaks(m, i, o, status, width, height, depth):
         m.d.sync += [in_frame.eq(0), prev.eq(0)]
     with m.If(last_px):
         m.d.sync += [in_frame.eq(0), error.eq(0)]
-    _account(m, status, acc, good=good, early=early, junk=junk, new_junk=junk & ~dropping, bad_eol=bad_eol,
-             last_px=last_px, queued=queued, lost=Mux(push & ~fifo.w_rdy, n_ends, 0))
+    pixel = dict(good=good, early=early, junk=junk, new_junk=junk & ~dropping, bad_eol=bad_eol, last_px=last_px)
+    _account(m, status, acc, queued=Mux(w_push & fifo.w_rdy, w_ends, 0), lost=Mux(w_push & ~fifo.w_rdy, w_ends, 0),
+             **{name: registered(m, f"w_{name}", value) for name, value in pixel.items()})
 
     # --- serialiser: one record per clock from the FIFO head -------------------------------
     held = Signal(layout)
@@ -184,12 +189,9 @@ def find_streaks(m, i, o, status, width, height, depth):
 
 
 def _account(m, status, acc, **events):
-    """The counters, from the pixel's ``events`` registered once: they change one cycle after the
-    pixel, so that no 32-bit addition follows the run logic in the same cycle (timing)."""
-    e = {}
-    for name, value in events.items():
-        e[name] = Signal(Value.cast(value).shape(), name=f"acct_{name}")
-        m.d.sync += e[name].eq(value)
+    """The counters, from the ``events`` of the queue's write cycle registered once more: they change
+    two cycles after the pixel, so that no 32-bit addition follows the queue's logic (timing)."""
+    e = {name: registered(m, f"acct_{name}", value) for name, value in events.items()}
     with m.If(e["lost"] != 0):
         m.d.sync += status.overflow.eq(status.overflow + e["lost"])
     # Later statements take precedence, so completion comes last.
