@@ -39,7 +39,7 @@ $(VENV)/.pnr: $(VENV)/.synth
 ## except the runs of minutes each (pytest marker `long`: full frames and the whole sensor under Icarus,
 ## the per-pixel cocotb VGA frames), which make sim runs
 test: venv
-	$(VPY) -m pytest -n $(JOBS) -m "not long" tb
+	$(VPY) -m pytest -n $(JOBS) -m "not long" --durations=15 tb
 
 ## make sim: every cocotb simulation, full frames on both simulators; WAVES=1 writes FST waveforms
 sim: venv
