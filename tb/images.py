@@ -1,11 +1,17 @@
-"""Deterministic test images: noise, natural-looking texture, edges, checkerboards, flat frames.
+"""Deterministic test images: noise, natural-looking texture, edges, checkerboards, flat frames, and
+photographs of real ground (:func:`photo`).
 
 Every generator takes ``(height, width, seed)`` and returns a uint8 array; :func:`make` builds one by
 name so that tests can parametrise over kinds.
 """
 
+from pathlib import Path
+
 import cv2
 import numpy as np
+
+#: The photographs of real ground shipped with the tests (``tb/data/photos/README.md``).
+PHOTOS = ("gravel", "grass")
 
 
 def _rng(seed):
@@ -118,3 +124,11 @@ def colour_discs(h, w, seed):
     noise = rng.random((h, w)) < 0.01
     img[noise] = np.array(DISC_COLOURS)[rng.integers(0, len(DISC_COLOURS), int(noise.sum()))]
     return np.clip(img, 0, 255).astype(np.uint8)
+
+
+def photo(name, scale=1.0):
+    """Photograph ``name`` of :data:`PHOTOS`, gray uint8, enlarged ``scale`` times (bicubic)."""
+    img = cv2.imread(str(Path(__file__).parent / "data" / "photos" / f"{name}.png"), cv2.IMREAD_GRAYSCALE)
+    if img is None:
+        raise FileNotFoundError(f"tb/data/photos/{name}.png is missing")
+    return img if scale == 1.0 else cv2.resize(img, None, fx=scale, fy=scale, interpolation=cv2.INTER_CUBIC)

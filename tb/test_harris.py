@@ -124,16 +124,30 @@ def test_model_is_a_harris_detector_like_opencv():
     Tolerance: a model feature agrees when a positive 3×3 local maximum of OpenCV's response lies
     within 1 px (Chebyshev). Measured: 0.96–1.00 per image (docs/harris.md).
     """
-    agree = []
-    for seed in range(6):
-        img = images.make("texture", 240, 320, seed)
-        feats = model.features(img)
-        top = feats[np.argsort(-feats["strength"].astype(int), kind="stable")[:50]]
-        ref = cv2.cornerHarris(img.astype(np.float32), blockSize=3, ksize=3, k=1 / 16)
-        peaks = (ref == cv2.dilate(ref, np.ones((3, 3)))) & (ref > 0)
-        near = cv2.dilate(peaks.astype(np.uint8), np.ones((3, 3))).astype(bool)
-        agree.append(near[top["y"], top["x"]].mean())
+    agree = [_agreement_with_opencv(images.make("texture", 240, 320, seed)) for seed in range(6)]
     assert min(agree) >= 0.95, agree
+
+
+def _agreement_with_opencv(img, n=50):
+    """The share of the ``n`` strongest model features within 1 px of a positive 3×3 local maximum of
+    ``cv2.cornerHarris`` on ``img``."""
+    feats = model.features(img)
+    top = feats[np.argsort(-feats["strength"].astype(int), kind="stable")[:n]]
+    ref = cv2.cornerHarris(img.astype(np.float32), blockSize=3, ksize=3, k=1 / 16)
+    peaks = (ref == cv2.dilate(ref, np.ones((3, 3)))) & (ref > 0)
+    near = cv2.dilate(peaks.astype(np.uint8), np.ones((3, 3))).astype(bool)
+    return near[top["y"], top["x"]].mean()
+
+
+@pytest.mark.parametrize("name", images.PHOTOS)
+def test_model_on_photographed_ground(name):
+    """Issue 13's counts on a real photograph at 640×480 (enlarged 1.25×, so soft), at the default
+    threshold: ≥ 2,000 features, and ≥ 500 on the frame blurred with σ = 2 px; and its strongest
+    features are OpenCV's Harris corners, as on the rendered textures."""
+    frame = images.photo(name, 1.25)[:480, :640]
+    assert len(model.features(frame)) >= 2000
+    assert len(model.features(cv2.GaussianBlur(frame, (0, 0), 2))) >= 500
+    assert _agreement_with_opencv(frame, 200) >= 0.95
 
 
 def test_model_features_are_repeatable_under_shift():
