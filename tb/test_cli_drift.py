@@ -10,6 +10,7 @@ import pytest
 
 from heliovision.sw import autopilot_link, scenes
 from heliovision.sw.cli import main
+from tb import images
 
 W, H = 160, 120
 
@@ -44,6 +45,23 @@ def target(tmp_path):
     path = path[np.round(np.linspace(0, len(path) - 1, 60)).astype(int)]
     seq = scenes.target_sequence(_ground(), scenes.Camera(seed=3), path, W, H, seed=3, radius=4)
     return _write(tmp_path / "target", seq.frames), seq
+
+
+@pytest.mark.parametrize("name", images.PHOTOS)
+def test_drift_finds_soft_photographed_ground_by_default(capfd, tmp_path, name):
+    """A real photograph, blurred (σ 1.5 px of the photo) and at half its contrast: the default feature
+    budget lowers the threshold after the first frame, which a fixed threshold finds nothing in."""
+    g = cv2.GaussianBlur(images.photo(name, 2.0).astype(np.float32), (0, 0), 3)
+    g = np.clip(128 + (g - g.mean()) * 0.5, 0, 255).astype(np.uint8)
+    seq = scenes.drift_sequence("translation", np.repeat(g[..., None], 3, 2), scenes.Camera(seed=2), 5, W, H, seed=2)
+    folder = _write(tmp_path / name, seq.frames)
+    fixed = json.loads(run(capfd, "drift", folder, "--json", "--features", "0")[1])
+    assert fixed["valid_pairs"] == 0 and all(p["reason"].startswith("too few features") for p in fixed["pairs"])
+    code, out, _ = run(capfd, "drift", folder, "--json")
+    pairs = json.loads(out)["pairs"]
+    assert code == 0 and not pairs[0]["valid"] and all(p["valid"] for p in pairs[1:])
+    for p, truth in zip(pairs[1:], seq.truth[1:]):
+        assert p["features"] > 200 and abs(p["tx"] - truth.tx) < 0.25 and abs(p["ty"] - truth.ty) < 0.25
 
 
 def test_drift_json_csv_plot_packets(capfd, rotation, tmp_path):

@@ -4,6 +4,7 @@ import os
 
 from heliovision.hdl.model.harris import DEFAULT_THRESHOLD
 from heliovision.sw.backend import BACKENDS
+from heliovision.sw.budget import PAPER_FEATURES
 
 NAME = "drift"
 HELP = "estimate the camera's drift (scale, rotation, translation) over a video or a sequence of images"
@@ -12,19 +13,21 @@ CSV_COLUMNS = ("k", "valid", "reason", "scale", "rotation_deg", "tx", "ty", "dx"
                "used", "inliers", "rms_px", "acc_rotation_deg", "acc_scale", "acc_scale_path", "acc_dx", "acc_dy")
 
 
-def add_source_arguments(parser):
-    """The arguments ``drift`` and ``track`` share: sources, sensor settings, outputs, progress."""
+def add_source_arguments(parser, features=0):
+    """The arguments ``drift`` and ``track`` share: sources, sensor settings, outputs, progress;
+    ``features`` is the default feature budget (0: a fixed threshold)."""
     parser.add_argument("sources", metavar="SOURCE", nargs="+",
                         help="a video file OpenCV can read, a directory or a glob of images, or image files "
                              "(in name order)")
     parser.add_argument("--backend", choices=BACKENDS, default="model",
                         help="the sensor's golden model (default) or its RTL under a simulator")
     parser.add_argument("--threshold", type=int, default=DEFAULT_THRESHOLD,
-                        help=f"Harris minimum strength code (docs/harris.md; default {DEFAULT_THRESHOLD}: R ≥ 1,024)")
-    parser.add_argument("--features", type=int, default=0, metavar="N",
-                        help="feature budget: steer the threshold frame by frame to about N features (from "
-                             "--threshold; 2636 is what the paper's correlator matches at 640x480, 30 fps; "
-                             "default 0: a fixed threshold)")
+                        help=f"Harris minimum strength code (docs/harris.md; default {DEFAULT_THRESHOLD}: R ≥ 1,024), "
+                             "the first frame's when --features steers it")
+    parser.add_argument("--features", type=int, default=features, metavar="N",
+                        help=f"feature budget: steer the threshold frame by frame to about N features, 0: a fixed "
+                             f"threshold (default {features}; the paper's correlator matches {PAPER_FEATURES} a frame "
+                             "at 640x480, 30 fps)")
     parser.add_argument("--csv", metavar="OUT.csv", help="write one line per frame (pair) as CSV")
     parser.add_argument("--plot", metavar="OUT.png", help="draw the run as a PNG")
     parser.add_argument("--packets", metavar="OUT.bin", help="write the autopilot packets (docs/autopilot_link.md)")
@@ -32,7 +35,9 @@ def add_source_arguments(parser):
 
 
 def add_arguments(parser):
-    add_source_arguments(parser)
+    # The budget by default: a fixed threshold finds nothing on soft footage, and thousands of features
+    # more than the correlator can match in a frame on sharp ground.
+    add_source_arguments(parser, PAPER_FEATURES)
     parser.add_argument("--ransac-threshold", type=float, default=1.0, metavar="PX",
                         help="RANSAC inlier distance in pixels (default: 1)")
     parser.add_argument("--max-ratio", type=float, default=0.8,
