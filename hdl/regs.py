@@ -16,7 +16,14 @@ import dataclasses
 
 from heliovision.hdl.model.colour_class import MAX_CLASSES
 from heliovision.hdl.model.harris import DEFAULT_THRESHOLD
-from heliovision.hdl.model.matcher import NEIGHBOURS, OFFSET_X_BITS, OFFSET_Y_BITS, SSD_BITS
+from heliovision.hdl.model.matcher import (
+    NEIGHBOURS,
+    OFFSET_X_BITS,
+    OFFSET_X_RANGE,
+    OFFSET_Y_BITS,
+    OFFSET_Y_RANGE,
+    SSD_BITS,
+)
 
 #: Image-tap sources in TAP.SOURCE order (code k + 1; 0 is off): the images of the paper's Fig. 2 the
 #: sensor makes (``hdl/tap.py``).
@@ -134,8 +141,10 @@ def _registers():
         Register("SEARCH_OFFSET", 0x058, "rw", "correlator search offset (guided search, docs/matcher.md): each "
                  "feature's search area is centred at (x + DX, y + DY), then clamped into the frame (next pair: "
                  "sampled when the correlator takes a pair, as frame k is stored for pair (k-1, k))", (
-                     Field("DX", 0, OFFSET_X_BITS, "horizontal offset, two's complement, -1024..1023"),
-                     Field("DY", 16, OFFSET_Y_BITS, "vertical offset, two's complement, -512..511"))),
+                     Field("DX", 0, OFFSET_X_BITS, "horizontal offset, two's complement, {}..{}".format(
+                         *OFFSET_X_RANGE)),
+                     Field("DY", 16, OFFSET_Y_BITS, "vertical offset, two's complement, {}..{}".format(
+                         *OFFSET_Y_RANGE)))),
     ]
     for k in range(MAX_CLASSES):
         base = 0x080 + 8 * k
