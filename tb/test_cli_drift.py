@@ -97,10 +97,12 @@ def test_drift_guided_follows_20_px_per_frame(capfd, tmp_path):
     truth = [scenes.about_centre(ty=20.0, width=w, height=h)] * 3
     seq = scenes.motion_sequence(truth, scenes.ground(1024, seed=5), scenes.Camera(seed=5), w, h, seed=5)
     folder = _write(tmp_path / "down", seq.frames)
-    code, out, _ = run(capfd, "drift", folder, "--guided", "--json")
+    code, out, _ = run(capfd, "drift", folder, "--guided", "--json", "--csv", tmp_path / "g.csv")
     res = json.loads(out)
     assert code == 0 and res["guided"] and res["valid_pairs"] == 3
     assert [p["search_offset"] for p in res["pairs"]] == [[0, 0], [0, 20], [0, 20]]
+    assert [line.split(",")[-2:] for line in (tmp_path / "g.csv").read_text().splitlines()] == [
+        ["search_dx", "search_dy"], ["0", "0"], ["0", "20"], ["0", "20"]]
     assert all(abs(p["dy"] - 20) < 0.1 and abs(p["dx"]) < 0.1 for p in res["pairs"])
     assert res["accumulated"]["dy"] == pytest.approx(60, abs=0.2)
     code, out, _ = run(capfd, "drift", folder, "--json")

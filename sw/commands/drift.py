@@ -10,7 +10,8 @@ NAME = "drift"
 HELP = "estimate the camera's drift (scale, rotation, translation) over a video or a sequence of images"
 
 CSV_COLUMNS = ("k", "valid", "reason", "scale", "rotation_deg", "tx", "ty", "dx", "dy", "features", "matches",
-               "used", "inliers", "rms_px", "acc_rotation_deg", "acc_scale", "acc_scale_path", "acc_dx", "acc_dy")
+               "used", "inliers", "rms_px", "acc_rotation_deg", "acc_scale", "acc_scale_path", "acc_dx", "acc_dy",
+               "search_dx", "search_dy")
 
 
 def add_source_arguments(parser, features=0):
@@ -181,7 +182,7 @@ def csv_text(rows):
         a = r["accumulated"]
         values = [r["k"], int(r["valid"]), '"' + r["reason"].replace('"', "'") + '"', r["scale"], r["rotation_deg"],
                   r["tx"], r["ty"], r["dx"], r["dy"], r["features"], r["matches"], r["used"], r["inliers"],
-                  r["rms_px"], a["rotation_deg"], a["scale"], a["scale_path"], a["dx"], a["dy"]]
+                  r["rms_px"], a["rotation_deg"], a["scale"], a["scale_path"], a["dx"], a["dy"], *r["search_offset"]]
         lines.append(",".join("" if v is None else str(v) for v in values))
     return "\n".join(lines) + "\n"
 
