@@ -8,6 +8,7 @@ import pytest
 from heliovision.hdl.model import matcher
 from heliovision.sw import drift, processor, scenes, sensor
 from heliovision.sw.similarity import Similarity
+from tb import footage, images
 
 W, H = 320, 240
 
@@ -174,3 +175,14 @@ def test_guided_search_tracks_20_px_per_frame():
     errors = [np.hypot(*np.subtract(drift.centre_shift(p.similarity, W, H), want)) if p.valid else np.inf
               for p in plain]
     assert errors[0] < 0.1 and min(errors[1:]) > 5, errors
+
+
+@pytest.mark.parametrize("photo", images.PHOTOS)
+def test_hover_footage_over_photographed_ground_as_opencv(photo):
+    """Issue 13's footage target on hovering footage over a real photograph, soft (blur σ 2 px) and
+    at 0.3 of its contrast, 320×240, 30 pairs: valid on ≥ 95 % of the pairs OpenCV's LK pipeline has
+    valid, the frame centre's motion within 0.25 px of OpenCV's (median). The first pair may be
+    lost: its threshold is the default, before the budget has seen a frame."""
+    res = footage.compare(footage.hover_sequence(photo, 30, seed=1, blur=2.0, contrast=0.3))
+    assert res["lk_valid"] == 30 and res["valid_share"] >= 0.95, res
+    assert res["median_diff_px"] <= 0.25 and res["ours_err_px"] <= 0.1, res

@@ -19,5 +19,6 @@ GROUPS = [
     "components",
     "kalman",
     "pipeline",
+    "footage",
     "pnr",
 ]

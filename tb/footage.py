@@ -1,0 +1,73 @@
+"""Footage of a hovering camera over the shipped photographs of real ground, and OpenCV's tracking
+pipeline as the independent reference our drift estimates are compared with (issue 13's last target).
+
+The camera hovers: each frame moves by a small random similarity about the frame centre (scale σ 0.3 %,
+rotation σ 0.5°, translation σ 2 px per axis), seen through :class:`heliovision.sw.scenes.Camera`'s
+blur and noise, over a photograph enlarged 2× (so the ground is soft before the camera blurs it).
+"""
+
+import cv2
+import numpy as np
+
+from heliovision.sw import drift, processor, scenes, sensor
+from heliovision.sw.budget import FeatureBudget
+from heliovision.sw.similarity import Similarity
+from tb import images
+
+W, H = 320, 240
+
+
+def hover_sequence(photo, pairs, seed=1, blur=2.0, contrast=1.0, width=W, height=H):
+    """A :class:`heliovision.sw.scenes.Sequence` of ``pairs + 1`` frames over photograph ``photo``
+    (:data:`tb.images.PHOTOS`), its contrast about its mean scaled by ``contrast``."""
+    rng = np.random.default_rng(seed)
+    g = images.photo(photo, 2.0).astype(np.float32)
+    g = np.clip(128 + (g - g.mean()) * contrast, 0, 255).astype(np.uint8)
+    truth = [scenes.about_centre(1 + rng.normal(0, 0.003), rng.normal(0, 0.5), *rng.normal(0, 2, 2), width, height)
+             for _ in range(pairs)]
+    return scenes.motion_sequence(truth, np.repeat(g[..., None], 3, 2), scenes.Camera(blur=blur, seed=seed),
+                                  width, height, seed)
+
+
+def lk_similarity(a, b):
+    """OpenCV's pipeline for the similarity from RGB frame ``a`` to ``b``: ``goodFeaturesToTrack`` (500,
+    quality 0.01, 5 px apart), pyramidal Lucas–Kanade (21 × 21, 3 levels), ``estimateAffinePartial2D``
+    (RANSAC, 1 px). None when it is not valid: fewer than 8 corners, tracks or inliers."""
+    ga, gb = (cv2.cvtColor(f, cv2.COLOR_RGB2GRAY) for f in (a, b))
+    p = cv2.goodFeaturesToTrack(ga, 500, 0.01, 5)
+    if p is None or len(p) < 8:
+        return None
+    q, status, _ = cv2.calcOpticalFlowPyrLK(ga, gb, p, None, winSize=(21, 21), maxLevel=3)
+    ok = status.ravel() == 1
+    if ok.sum() < 8:
+        return None
+    m, inliers = cv2.estimateAffinePartial2D(p[ok], q[ok], method=cv2.RANSAC, ransacReprojThreshold=1.0)
+    if m is None or inliers.sum() < 8:
+        return None
+    return Similarity.from_complex(complex(m[0, 0], m[1, 0]), complex(m[0, 2], m[1, 2]))
+
+
+def compare(seq):
+    """Our drift (the model sensor and ``drift``'s defaults: the feature budget) against
+    :func:`lk_similarity` over ``seq``: a dict of the pairs OpenCV has valid (``lk_valid``), the share of
+    those our drift has valid (``valid_share``), the median distance between the two estimates of the
+    frame centre's motion over the pairs both have (``median_diff_px``) and each one's median error
+    against the truth (``ours_err_px``, ``lk_err_px``)."""
+    h, w = seq.frames[0].shape[:2]
+    ours = [r.drift for r in processor.process(seq.frames, sensor.Config(), processor.Settings(target=False),
+                                               budget=FeatureBudget())][1:]
+    refs = [lk_similarity(a, b) for a, b in zip(seq.frames, seq.frames[1:])]
+
+    def dist(s, t):
+        return float(np.hypot(*np.subtract(drift.centre_shift(s, w, h), drift.centre_shift(t, w, h))))
+
+    both = [(o, r, t) for o, r, t in zip(ours, refs, seq.truth) if r is not None]
+    valid = [(o, r, t) for o, r, t in both if o.valid]
+    return {
+        "lk_valid": len(both),
+        "valid_share": len(valid) / max(len(both), 1),
+        "median_diff_px": float(np.median([dist(o.similarity, r) for o, r, _ in valid])) if valid else None,
+        "ours_err_px": float(np.median([dist(o.similarity, t) for o, _, t in valid])) if valid else None,
+        "lk_err_px": float(np.median([dist(r, t) for _, r, t in both])) if both else None,
+        "invalid_reasons": sorted({o.reason for o, _, _ in both if not o.valid}),
+    }
