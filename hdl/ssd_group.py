@@ -5,6 +5,7 @@ is ``hdl/matcher.py``.
 """
 
 from functools import partial
+from types import SimpleNamespace
 
 from amaranth import Cat, Const, Module, Mux, Signal, signed
 from amaranth.lib import data, stream, wiring
@@ -117,37 +118,60 @@ class SSDGroup(wiring.Component):
 
     def elaborate(self, platform):
         m = Module()
-        L, G, P = self.lanes, self.n_groups, self.ports
-        lane_shift = L.bit_length() - 1
-
         job = Signal(JobLayout())
+        mem = self._memories(m)
+        load = self._loader(m, job, mem)
+        p1 = self._pass1(m, mem)
+        p2 = self._pass2(m, mem, p1)
+        self._control(m, job, mem, load, p1, p2)
+        res = self.result
+        m.d.comb += [
+            res.payload.x.eq(job.x), res.payload.y.eq(job.y),
+            res.payload.x2.eq(job.sx + p1.bu + T_OFF), res.payload.y2.eq(job.sy + p1.bv + T_OFF),
+            res.payload.ssd.eq(p1.best), res.payload.second.eq(p2.second),
+        ]
+        m.d.comb += [getattr(res.payload, k).eq(reg) for k, reg in p2.nb.items()]
+        return m
+
+    def _memories(self, m):
+        """The template, the search area (one block RAM per read port) and the SSD surface."""
         m.submodules.template = tmem = Memory(shape=8 * T, depth=T, init=[])
         m.submodules.search = smem = Memory(shape=32, depth=SH * WORDS_PER_ROW, init=[])
-        m.submodules.surface = fmem = Memory(shape=L * SSD_BITS, depth=NV * G, init=[])
+        m.submodules.surface = fmem = Memory(shape=self.lanes * SSD_BITS, depth=NV * self.n_groups, init=[])
+        # Local names first: Amaranth names a port's signals (and a signal) after the variable it is
+        # assigned to, and the waveforms should show them.
         t_wr, s_wr, f_wr = tmem.write_port(), smem.write_port(), fmem.write_port()
         t_rd, f_rd = tmem.read_port(), fmem.read_port()
-        s_rd = [smem.read_port() for _ in range(P)]      # the byte-window copies of the search area
+        s_rd = [smem.read_port() for _ in range(self.ports)]     # the byte-window copies of the search area
+        f_addr = Signal(range(NV * self.n_groups))
+        return SimpleNamespace(t_wr=t_wr, s_wr=s_wr, f_wr=f_wr, t_rd=t_rd, f_rd=f_rd, s_rd=s_rd, f_addr=f_addr)
 
-        # Loading: template rows are aligned to the feature as they arrive; search words stored as is.
-        ld_row, ld_word = Signal(range(SH)), Signal(range(WORDS_PER_ROW))
-        ld_search = Signal()
-        t_acc = Signal(64)
-        s_addr = Signal(range(SH * WORDS_PER_ROW))
+    def _loader(self, m, job, mem):
+        """Loading: template rows are aligned to the feature as they arrive; search words stored as is."""
+        ld = SimpleNamespace(row=Signal(range(SH), name="ld_row"), word=Signal(range(WORDS_PER_ROW), name="ld_word"),
+                             search=Signal(name="ld_search"), t_acc=Signal(64, name="t_acc"),
+                             s_addr=Signal(range(SH * WORDS_PER_ROW), name="s_addr"))
         m.d.comb += [
-            t_wr.addr.eq(ld_row), s_wr.addr.eq(s_addr), s_wr.data.eq(self.word),
-            t_wr.data.eq((Cat(t_acc, self.word) >> (job.x[:2] * 8))[:8 * T]),
+            mem.t_wr.addr.eq(ld.row), mem.s_wr.addr.eq(ld.s_addr), mem.s_wr.data.eq(self.word),
+            mem.t_wr.data.eq((Cat(ld.t_acc, self.word) >> (job.x[:2] * 8))[:8 * T]),
+            mem.t_wr.en.eq(self.loading & self.word_valid & ~ld.search & (ld.word == TEMPLATE_WORDS - 1)),
+            mem.s_wr.en.eq(self.loading & self.word_valid & ld.search),
         ]
+        return ld
 
-        # Pass 1 counters (stage 0) and the pipeline behind them.
+    def _pass1(self, m, mem):
+        """Pass 1: every SSD of the search area into the surface memory, and the first minimum."""
+        L, G = self.lanes, self.n_groups
+        lane_shift = L.bit_length() - 1
+        delayed = partial(registered, m)
+        # Stage 0: the position counters address the memories.
         v, g, r = Signal(range(NV)), Signal(range(G)), Signal(range(T))
         issuing = Signal()
         rows = Signal(range(SH + T))
         m.d.comb += rows.eq(v + r)
-        for j, port in enumerate(s_rd):
+        for j, port in enumerate(mem.s_rd):
             m.d.comb += port.addr.eq((rows << 4) + (g << (lane_shift - 2)) + j)
-        m.d.comb += t_rd.addr.eq(r)
-
-        delayed = partial(registered, m)
+        m.d.comb += mem.t_rd.addr.eq(r)
 
         s0 = [delayed(f"s0_{n}", val) for n, val in (("valid", issuing), ("v", v), ("g", g), ("r", r))]
         # Stage 0b: the row segment and template row are out of the memories and registered (a block
@@ -155,7 +179,7 @@ class SSDGroup(wiring.Component):
         # The square of the signed difference needs no absolute value.
         seg, row = Signal(8 * (L + 7), name="segment"), Signal(8 * T, name="template_row")
         with m.If(s0[0]):                    # idle stages hold still: less switching (and simulating)
-            m.d.sync += [seg.eq(Cat(*(port.data for port in s_rd))), row.eq(t_rd.data)]
+            m.d.sync += [seg.eq(Cat(*(port.data for port in mem.s_rd))), row.eq(mem.t_rd.data)]
         s1 = [delayed(f"s1_{n}", val) for n, val in zip(("valid", "v", "g", "r"), s0)]
         ad = [[Signal(signed(9), name=f"d_{ln}_{c}") for c in range(T)] for ln in range(L)]
         sq = [[Signal(16, name=f"sq_{ln}_{c}") for c in range(T)] for ln in range(L)]
@@ -190,24 +214,34 @@ class SSDGroup(wiring.Component):
                 m.d.sync += [acc[ln].eq(total), ssd4[ln].eq(total)]
         # Stage 4: store the surface and keep the first minimum in raster order.
         best, bu, bv = Signal(SSD_BITS), Signal(range(NU)), Signal(range(NV))
-        f_addr = Signal(range(NV * G))
         lane_ok = [Signal(name=f"lane_ok_{ln}") for ln in range(L)]
         m.d.comb += [ok.eq(((g4 << lane_shift) + ln) < NU) for ln, ok in enumerate(lane_ok)]
         lanes = [(ssd4[ln], lane_ok[ln], Const(ln, range(L))) for ln in range(L)]
-        m.d.comb += [f_wr.data.eq(Cat(*ssd4)), f_wr.en.eq(done4)]
+        m.d.comb += [mem.f_wr.data.eq(Cat(*ssd4)), mem.f_wr.en.eq(done4)]
         with m.If(done4):
-            m.d.sync += f_addr.eq(f_addr + 1)
+            m.d.sync += mem.f_addr.eq(mem.f_addr + 1)
         # Stage 5: the lanes' minimum is registered before it meets the running minimum (timing).
         done5, lmin, lvalid, lidx, v5, g5 = (delayed(f"pass1_{n}", val) for n, val in
                                              zip(("done", "min", "valid", "index", "v", "g"),
                                                  (done4, *_argmin(m, lanes, "pass1"), v4, g4)))
         with m.If(done5 & lvalid & (lmin < best)):
             m.d.sync += [best.eq(lmin), bu.eq((g5 << lane_shift) | lidx), bv.eq(v5)]
+        # The last SSDs have left stage 5 when every stage is idle.
+        drained = ~issuing & ~s0[0] & ~s1[0] & ~s1b[0] & ~s2[0] & ~s2b[0] & ~s3_valid & ~done4 & ~done5
+        return SimpleNamespace(v=v, g=g, r=r, issuing=issuing, best=best, bu=bu, bv=bv, drained=drained)
 
-        # Pass 2: the stored surface, one word (lanes SSDs) per cycle. Which lanes are the minimum's
-        # neighbours depends only on the position counters: it is decided in the cycle of the read and
-        # follows the word down the pipeline. The word is registered out of the RAM (q2), the lanes'
-        # tree of minima halfway down (q3) and its minimum (q4) before it meets `second` (timing).
+    def _pass2(self, m, mem, p1):
+        """Pass 2: the stored surface, one word (lanes SSDs) per cycle, for ``second`` and the minimum's
+        eight neighbours.
+
+        Which lanes are the minimum's neighbours depends only on the position counters: it is decided
+        in the cycle of the read and follows the word down the pipeline. The word is registered out of
+        the RAM (q2), the lanes' tree of minima halfway down (q3) and its minimum (q4) before it meets
+        `second` (timing).
+        """
+        L, G = self.lanes, self.n_groups
+        lane_shift = L.bit_length() - 1
+        delayed = partial(registered, m)
         v2, g2 = Signal(range(NV)), Signal(range(G))
         # The read position relative to the minimum is counted, not subtracted: lane 0's column
         # offset pu = (g2 << lane_shift) − bu and the row offset pv = v2 − bv, so every neighbour and
@@ -218,11 +252,10 @@ class SSDGroup(wiring.Component):
         q2_valid = delayed("q2_valid", q1_valid)
         q3_valid = delayed("q3_valid", q2_valid)
         q4_valid = delayed("q4_valid", q3_valid)
-        m.d.comb += f_wr.addr.eq(f_addr)
-        m.d.comb += f_rd.addr.eq(f_addr)
-        word = Signal.like(f_rd.data, name="surface_word")
+        m.d.comb += [mem.f_wr.addr.eq(mem.f_addr), mem.f_rd.addr.eq(mem.f_addr)]
+        word = Signal.like(mem.f_rd.data, name="surface_word")
         with m.If(q1_valid):
-            m.d.sync += word.eq(f_rd.data)
+            m.d.sync += word.eq(mem.f_rd.data)
         second = Signal(SSD_BITS)
         nb = {k: Signal(SSD_BITS, name=k) for k in NEIGHBOURS}
         cands = []
@@ -241,51 +274,55 @@ class SSDGroup(wiring.Component):
                                                                          _argmin(m, cands, "pass2", half)))
         with m.If(q4_valid & svalid & (smin < second)):
             m.d.sync += second.eq(smin)
+        drained = ~reading & ~q1_valid & ~q2_valid & ~q3_valid & ~q4_valid
+        return SimpleNamespace(v2=v2, g2=g2, pu=pu, pv=pv, reading=reading, second=second, nb=nb, drained=drained)
 
+    def _control(self, m, job, mem, ld, p1, p2):
+        """The group's states: take a job, load it, pass 1, pass 2, offer the result."""
+        L, G = self.lanes, self.n_groups
         res = self.result
         with m.FSM() as fsm:
             with m.State("IDLE"):
                 with m.If(self.start):
-                    m.d.sync += [job.eq(self.job), ld_row.eq(0), ld_word.eq(0), ld_search.eq(0), s_addr.eq(0)]
+                    m.d.sync += [job.eq(self.job), ld.row.eq(0), ld.word.eq(0), ld.search.eq(0), ld.s_addr.eq(0)]
                     m.next = "LOAD"
             with m.State("LOAD"):
                 with m.If(self.word_valid):
-                    m.d.sync += ld_word.eq(ld_word + 1)
-                    with m.If(~ld_search):
-                        m.d.sync += t_acc.word_select(ld_word[:1], 32).eq(self.word)
-                        with m.If(ld_word == TEMPLATE_WORDS - 1):
-                            m.d.sync += [ld_word.eq(0), ld_row.eq(ld_row + 1)]
-                            with m.If(ld_row == T - 1):
-                                m.d.sync += [ld_search.eq(1), ld_row.eq(0)]
+                    m.d.sync += ld.word.eq(ld.word + 1)
+                    with m.If(~ld.search):
+                        m.d.sync += ld.t_acc.word_select(ld.word[:1], 32).eq(self.word)
+                        with m.If(ld.word == TEMPLATE_WORDS - 1):
+                            m.d.sync += [ld.word.eq(0), ld.row.eq(ld.row + 1)]
+                            with m.If(ld.row == T - 1):
+                                m.d.sync += [ld.search.eq(1), ld.row.eq(0)]
                     with m.Else():
-                        m.d.sync += s_addr.eq(s_addr + 1)
-                        with m.If(s_addr == SH * WORDS_PER_ROW - 1):
-                            m.d.sync += [issuing.eq(1), v.eq(0), g.eq(0), r.eq(0), f_addr.eq(0),
-                                         best.eq(SSD_NONE), bu.eq(0), bv.eq(0)]
+                        m.d.sync += ld.s_addr.eq(ld.s_addr + 1)
+                        with m.If(ld.s_addr == SH * WORDS_PER_ROW - 1):
+                            m.d.sync += [p1.issuing.eq(1), p1.v.eq(0), p1.g.eq(0), p1.r.eq(0), mem.f_addr.eq(0),
+                                         p1.best.eq(SSD_NONE), p1.bu.eq(0), p1.bv.eq(0)]
                             m.next = "PASS1"
             with m.State("PASS1"):
-                with m.If(issuing):
-                    m.d.sync += r.eq(r + 1)
-                    with m.If(r == T - 1):
-                        m.d.sync += [r.eq(0), g.eq(g + 1)]
-                        with m.If(g == G - 1):
-                            m.d.sync += [g.eq(0), v.eq(v + 1)]
-                            with m.If(v == NV - 1):
-                                m.d.sync += issuing.eq(0)
-                # The last SSDs leave stage 4 once the pipeline has drained.
-                with m.If(~issuing & ~s0[0] & ~s1[0] & ~s1b[0] & ~s2[0] & ~s2b[0] & ~s3_valid & ~done4 & ~done5):
-                    m.d.sync += [reading.eq(1), f_addr.eq(0), v2.eq(0), g2.eq(0), second.eq(SSD_NONE),
-                                 pu.eq(-bu), pv.eq(-bv)]
-                    m.d.sync += [reg.eq(SSD_NONE) for reg in nb.values()]
+                with m.If(p1.issuing):
+                    m.d.sync += p1.r.eq(p1.r + 1)
+                    with m.If(p1.r == T - 1):
+                        m.d.sync += [p1.r.eq(0), p1.g.eq(p1.g + 1)]
+                        with m.If(p1.g == G - 1):
+                            m.d.sync += [p1.g.eq(0), p1.v.eq(p1.v + 1)]
+                            with m.If(p1.v == NV - 1):
+                                m.d.sync += p1.issuing.eq(0)
+                with m.If(p1.drained):
+                    m.d.sync += [p2.reading.eq(1), mem.f_addr.eq(0), p2.v2.eq(0), p2.g2.eq(0),
+                                 p2.second.eq(SSD_NONE), p2.pu.eq(-p1.bu), p2.pv.eq(-p1.bv)]
+                    m.d.sync += [reg.eq(SSD_NONE) for reg in p2.nb.values()]
                     m.next = "PASS2"
             with m.State("PASS2"):
-                with m.If(reading):
-                    m.d.sync += [f_addr.eq(f_addr + 1), g2.eq(g2 + 1), pu.eq(pu + L)]
-                    with m.If(g2 == G - 1):
-                        m.d.sync += [g2.eq(0), v2.eq(v2 + 1), pu.eq(-bu), pv.eq(pv + 1)]
-                        with m.If(v2 == NV - 1):
-                            m.d.sync += reading.eq(0)
-                with m.If(~reading & ~q1_valid & ~q2_valid & ~q3_valid & ~q4_valid):
+                with m.If(p2.reading):
+                    m.d.sync += [mem.f_addr.eq(mem.f_addr + 1), p2.g2.eq(p2.g2 + 1), p2.pu.eq(p2.pu + L)]
+                    with m.If(p2.g2 == G - 1):
+                        m.d.sync += [p2.g2.eq(0), p2.v2.eq(p2.v2 + 1), p2.pu.eq(-p1.bu), p2.pv.eq(p2.pv + 1)]
+                        with m.If(p2.v2 == NV - 1):
+                            m.d.sync += p2.reading.eq(0)
+                with m.If(p2.drained):
                     m.d.sync += res.valid.eq(1)
                     m.next = "RESULT"
             with m.State("RESULT"):
@@ -294,18 +331,7 @@ class SSDGroup(wiring.Component):
                     m.next = "IDLE"
         # Outputs are plain expressions of registers, never comb statements inside the FSM: Icarus
         # does not evaluate those at time 0, and they stay X until an input of theirs changes.
-        m.d.comb += [
-            self.busy.eq(~fsm.ongoing("IDLE")), self.loading.eq(fsm.ongoing("LOAD")),
-            t_wr.en.eq(self.loading & self.word_valid & ~ld_search & (ld_word == TEMPLATE_WORDS - 1)),
-            s_wr.en.eq(self.loading & self.word_valid & ld_search),
-        ]
-        m.d.comb += [
-            res.payload.x.eq(job.x), res.payload.y.eq(job.y),
-            res.payload.x2.eq(job.sx + bu + T_OFF), res.payload.y2.eq(job.sy + bv + T_OFF),
-            res.payload.ssd.eq(best), res.payload.second.eq(second),
-        ]
-        m.d.comb += [getattr(res.payload, k).eq(reg) for k, reg in nb.items()]
-        return m
+        m.d.comb += [self.busy.eq(~fsm.ongoing("IDLE")), self.loading.eq(fsm.ongoing("LOAD"))]
 
     def _squares(self, m, diffs, squares, en):
         """Register ``squares[k] = diffs[k]²`` in the cycle ``en`` is high, else hold them."""
