@@ -3,6 +3,8 @@
 Spec: ``docs/matcher.md``; golden model ``hdl/model/matcher.py``; one group is ``hdl/ssd_group.py``.
 """
 
+from types import SimpleNamespace
+
 from amaranth import Cat, Module, Mux, Signal, signed
 from amaranth.lib import data, stream, wiring
 from amaranth.lib.wiring import In, Out
@@ -104,12 +106,17 @@ class Matcher(wiring.Component):
 
     def elaborate(self, platform):
         m = Module()
-        W, H, G, WPR = self.width, self.height, self.groups, self.words_per_row
         for j, grp in enumerate(self._groups):
             m.submodules[f"group{j}"] = grp
+        buf = self._buffer(m)
+        head = self._head(m, buf)
+        frame_count = self._collect(m)
+        self._dispatch(m, buf, head, frame_count)
+        return m
 
-        # The feature buffer: features tagged with their frame; eof records only advance the count.
-        # One entry of the buffer is the head register (below).
+    def _buffer(self, m):
+        """The feature buffer: features tagged with their frame; eof records only advance the count.
+        One entry of the buffer is the head register (:meth:`_head`)."""
         m.submodules.buffer = fifo = BankedFIFO(width=BufferEntry().size, depth=self.buffer_depth - 1)
         in_frame = Signal(16)
         rec = self.features.payload
@@ -120,7 +127,18 @@ class Matcher(wiring.Component):
                 m.d.sync += in_frame.eq(in_frame + 1)
             with m.Elif(~fifo.w_rdy):
                 m.d.sync += self.overflow.eq(self.overflow + 1)
+        return SimpleNamespace(fifo=fifo, in_frame=in_frame)
 
+    def _head(self, m, buf):
+        """The head feature out of the buffer, with its template test and search-area corner.
+
+        The head feature is taken out of the buffer into registers (`loaded`), its template test
+        and search-area corner computed from them in the next cycle (`head_valid`), and the buffer
+        is read again only once the head is used: no decision of SCAN feeds the buffer's read logic,
+        and no arithmetic follows the buffer's block-RAM output, in the same cycle: the buffer
+        gives an entry the cycle after it is taken (`fetched`), from registers (timing).
+        """
+        W, H, fifo = self.width, self.height, buf.fifo
         # The pair's search offset as clamp bounds, registered when the pair is taken:
         # x + dx − 32 < 0 is x < lo_x and x + dx − 32 > W − 64 is x > hi_x, so the head stage below
         # compares x with two registers and subtracts one, in parallel, as it did with constants:
@@ -132,11 +150,6 @@ class Matcher(wiring.Component):
             m.d.sync += [lo_x.eq(SW // 2 - self.search_dx), hi_x.eq(W - SW // 2 - self.search_dx),
                          lo_y.eq(SH // 2 - self.search_dy), hi_y.eq(H - SH // 2 - self.search_dy)]
 
-        # The head feature is taken out of the buffer into registers (`loaded`), its template test
-        # and search-area corner computed from them in the next cycle (`head_valid`), and the buffer
-        # is read again only once the head is used: no decision of SCAN feeds the buffer's read logic,
-        # and no arithmetic follows the buffer's block-RAM output, in the same cycle: the buffer
-        # gives an entry the cycle after it is taken (`fetched`), from registers (timing).
         head, loaded, head_valid = Signal(BufferEntry()), Signal(), Signal()
         fetched = Signal()
         fits, sx, sy = Signal(), Signal(10), Signal(9)
@@ -156,16 +169,37 @@ class Matcher(wiring.Component):
         # taking a pair sends it through the head stage again (one cycle per pair, none per feature).
         with m.If(taking & (loaded | head_valid)):
             m.d.sync += [loaded.eq(1), head_valid.eq(0)]
+        empty = ~head_valid & ~loaded & ~fetched & ~fifo.r_rdy
+        return SimpleNamespace(entry=head, valid=head_valid, fits=fits, sx=sx, sy=sy, taking=taking, empty=empty)
+
+    def _collect(self, m):
+        """Matches leave in dispatch order, one group after the other: the count of the pair's matches."""
+        G, grps, matches = self.groups, self._groups, self.matches
+        out = Signal(range(max(G, 2)))               # group whose match leaves next
+        frame_count = Signal(16)
+        m.d.comb += [matches.valid.eq(_select(out, [grp.result.valid for grp in grps])),
+                     matches.payload.eq(_select(out, [grp.result.payload.as_value() for grp in grps]))]
+        m.d.comb += [grp.result.ready.eq(matches.ready & (out == j)) for j, grp in enumerate(grps)]
+        with m.If(matches.valid & matches.ready):
+            m.d.sync += [out.eq(Mux(out == G - 1, 0, out + 1)), self.matched.eq(self.matched + 1),
+                         frame_count.eq(frame_count + 1)]
+        with m.If(self.pair_done):
+            m.d.sync += frame_count.eq(0)
+        return frame_count
+
+    def _dispatch(self, m, buf, head, frame_count):
+        """The pair's states: scan the head features, send each to the next group (its job, then its
+        template and search words from the SRAM), drain."""
+        G, WPR = self.groups, self.words_per_row
         t_frame = Signal(16)
         t_base, s_base = Signal(self.addr_bits), Signal(self.addr_bits)
         age = Signal(16)                             # head's frame minus the pair's, modulo 2¹⁶
         produced = Signal(16)                        # frames whose eof has arrived, minus the pair's
-        m.d.comb += [age.eq(head.frame - t_frame), produced.eq(in_frame - t_frame)]
+        m.d.comb += [age.eq(head.entry.frame - t_frame), produced.eq(buf.in_frame - t_frame)]
         older, same = age[15], age == 0
-        x, y = head.x, head.y
+        x, y = head.entry.x, head.entry.y
 
         nxt = Signal(range(max(G, 2)))               # group the next feature goes to (1 bit at least)
-        out = Signal(range(max(G, 2)))               # group whose match leaves next
         job = Signal(JobLayout())
         grps = self._groups
         free = ~_select(nxt, [grp.busy for grp in grps])          # of group `nxt`
@@ -183,12 +217,10 @@ class Matcher(wiring.Component):
         t_row, s_row = Signal(self.addr_bits), Signal(self.addr_bits)
         m.d.comb += [req.payload.addr.eq(row_addr + word), req.payload.we.eq(0)]
 
-        matches, frame_count = self.matches, Signal(16)
         all_idle = Cat(*(grp.busy for grp in grps)) == 0
 
-        head_ok = head_valid & ~older & same
-        stale_now, skip_now, take_now = head_valid & older, head_ok & ~fits, head_ok & fits & free
-        empty = ~head_valid & ~loaded & ~fetched & ~fifo.r_rdy
+        head_ok = head.valid & ~older & same
+        stale_now, skip_now, take_now = head.valid & older, head_ok & ~head.fits, head_ok & head.fits & free
         with m.FSM() as fsm:
             with m.State("IDLE"):
                 with m.If(self.pair.valid):
@@ -202,10 +234,10 @@ class Matcher(wiring.Component):
                 with m.Elif(skip_now):
                     m.d.sync += self.skipped.eq(self.skipped + 1)
                 with m.Elif(take_now):
-                    m.d.sync += [job.x.eq(x), job.y.eq(y), job.sx.eq(sx), job.sy.eq(sy),
+                    m.d.sync += [job.x.eq(x), job.y.eq(y), job.sx.eq(head.sx), job.sy.eq(head.sy),
                                  in_search.eq(0), row.eq(0), word.eq(0)]
                     m.next = "START"
-                with m.Elif((head_valid & ~older & ~same) | (empty & (produced != 0) & ~produced[15])):
+                with m.Elif((head.valid & ~older & ~same) | (head.empty & (produced != 0) & ~produced[15])):
                     m.next = "DRAIN"
             # The first template and search rows' addresses from the registered job, the products in
             # START and the sums in ADDRESS: a multiply and its adds do not fit one cycle, nor one with
@@ -244,26 +276,15 @@ class Matcher(wiring.Component):
         scan = fsm.ongoing("SCAN")
         m.d.comb += [
             self.pair.ready.eq(fsm.ongoing("IDLE")),
-            taking.eq(fsm.ongoing("IDLE") & self.pair.valid),
+            head.taking.eq(fsm.ongoing("IDLE") & self.pair.valid),
             req.valid.eq(fsm.ongoing("FETCH")),
             self.pair_done.eq(fsm.ongoing("DRAIN") & all_idle),
         ]
         with m.If(scan & (stale_now | skip_now | take_now)):
-            m.d.sync += head_valid.eq(0)
+            m.d.sync += head.valid.eq(0)
         # One cycle after pair_done, so that template_frame and frame_matches are already updated.
         m.d.sync += self.done.eq(self.pair_done)
         m.d.comb += [grp.start.eq(fsm.ongoing("START") & (nxt == j)) for j, grp in enumerate(grps)]
-
-        # Matches leave in dispatch order, one group after the other.
-        m.d.comb += [matches.valid.eq(_select(out, [grp.result.valid for grp in grps])),
-                     matches.payload.eq(_select(out, [grp.result.payload.as_value() for grp in grps]))]
-        m.d.comb += [grp.result.ready.eq(matches.ready & (out == j)) for j, grp in enumerate(grps)]
-        with m.If(matches.valid & matches.ready):
-            m.d.sync += [out.eq(Mux(out == G - 1, 0, out + 1)), self.matched.eq(self.matched + 1),
-                         frame_count.eq(frame_count + 1)]
-        with m.If(self.pair_done):
-            m.d.sync += frame_count.eq(0)
-        return m
 
 
 def _select(index, values):
