@@ -71,24 +71,34 @@ def window_squares(frame):
     return sums[:1 - T, :1 - T]
 
 
-def _surfaces(frame_a, frame_b, x, y, squares, offset):
-    """:func:`ssd_surfaces` as exact integers in float32 (``squares``: :func:`window_squares` of B,
-    as float32)."""
+def _templates(frame_a, x, y):
+    """The 8×8 templates of features ``(x, y)`` of frame A: ``(N, 8, 8)`` float32."""
+    rows, cols = np.arange(T)[:, None], np.arange(T)[None, :]
+    return np.asarray(frame_a)[(y - T_OFF)[:, None, None] + rows, (x - T_OFF)[:, None, None] + cols].astype(np.float32)
+
+
+def _partial_surfaces(tmpl, frame_b, sx, sy, squares):
+    """``Σ s² − 2 Σ t·s`` of every template position: ``(N, NV, NU)`` float32, exact integers.
+
+    ``frame_b`` is frame B as float32, ``squares`` its :func:`window_squares` as float32, ``(sx, sy)``
+    the search origins. The term ``Σ t²`` of the SSD is left out: a constant per feature, it changes
+    no order among a feature's positions, and :func:`match` adds it to the few values it reports.
+    """
     import cv2
 
-    a, b = np.asarray(frame_a), np.asarray(frame_b)
-    h, w = a.shape
-    sx, sy = search_origin(x, y, w, h, offset)
-    rows, cols = np.arange(T)[:, None], np.arange(T)[None, :]
-    tmpl = a[(y - T_OFF)[:, None, None] + rows, (x - T_OFF)[:, None, None] + cols].astype(np.float32)
-    kernels = -2 * tmpl                                   # filter2D computes Σ kernel·s + delta
-    deltas = (tmpl * tmpl).sum(axis=(1, 2)).tolist()      # Σ t²
-    bf = b.astype(np.float32)
-    out = np.empty((len(x), SH, SW), np.float32)
-    for k, (sxk, syk, dk) in enumerate(zip(sx.tolist(), sy.tolist(), deltas)):
-        cv2.filter2D(bf[syk:syk + SH, sxk:sxk + SW], cv2.CV_32F, kernels[k], dst=out[k], anchor=(0, 0),
-                     delta=dk, borderType=cv2.BORDER_CONSTANT)
-    return out[:, :NV, :NU] + np.lib.stride_tricks.sliding_window_view(squares, (NV, NU))[sy, sx], sx, sy
+    kernels = -2 * tmpl                                   # filter2D computes Σ kernel·s
+    corr = np.empty((len(tmpl), SH, SW), np.float32)
+    for k, (sxk, syk) in enumerate(zip(sx.tolist(), sy.tolist())):
+        cv2.filter2D(frame_b[syk:syk + SH, sxk:sxk + SW], cv2.CV_32F, kernels[k], dst=corr[k], anchor=(0, 0),
+                     borderType=cv2.BORDER_CONSTANT)
+    partial = np.lib.stride_tricks.sliding_window_view(squares, (NV, NU))[sy, sx]
+    partial += corr[:, :NV, :NU]
+    return partial
+
+
+def _template_squares(tmpl):
+    """``Σ t²`` of each template: ``(N,)`` int64."""
+    return (tmpl * tmpl).sum(axis=(1, 2)).astype(np.int64)
 
 
 def ssd_surfaces(frame_a, frame_b, x, y, offset=(0, 0)):
@@ -96,15 +106,19 @@ def ssd_surfaces(frame_a, frame_b, x, y, offset=(0, 0)):
     with the search origins ``(sx, sy)`` (:func:`search_origin` for the search ``offset``).
 
     ``SSD = Σ t² − 2 Σ t·s + Σ s²``, each term exact: ``Σ s²`` from :func:`window_squares` of frame
-    B, ``Σ t² − 2 Σ t·s`` per feature by ``cv2.filter2D`` in float32 (kernel ``−2t``, ``delta`` Σ t²).
+    B, ``Σ t·s`` per feature by ``cv2.filter2D`` in float32 (kernel ``−2t``), ``Σ t²`` per template.
     Every product, partial sum and result is an integer of magnitude below ``2 · 64 · 255² < 2²⁴``,
     so float32 holds them exactly in any order of summation; OpenCV filters with kernels this small
     directly (the DFT is for kernels of about 11 × 11 and more). ``tb/test_matcher.py`` checks the
     surfaces against the spec's sum on random frames.
     """
     x, y = np.asarray(x, np.int64), np.asarray(y, np.int64)
-    ssd, sx, sy = _surfaces(frame_a, frame_b, x, y, window_squares(frame_b).astype(np.float32), offset)
-    return ssd.astype(np.int32), sx, sy
+    h, w = np.shape(frame_a)
+    sx, sy = search_origin(x, y, w, h, offset)
+    tmpl = _templates(frame_a, x, y)
+    partial = _partial_surfaces(tmpl, np.asarray(frame_b, np.float32), sx, sy,
+                                window_squares(frame_b).astype(np.float32))
+    return (partial.astype(np.int32) + _template_squares(tmpl).astype(np.int32)[:, None, None]), sx, sy
 
 
 def match(frame_a, frame_b, features, chunk=1024, offset=(0, 0)):
@@ -115,6 +129,7 @@ def match(frame_a, frame_b, features, chunk=1024, offset=(0, 0)):
     features whose template does not fit. Ties go to the first position in raster order of the
     search area; ``second`` is the best SSD outside the 3×3 neighbourhood of the match; the eight
     neighbours' SSDs (:data:`NEIGHBOURS`) are :data:`SSD_NONE` where they fall outside the search area.
+    The surfaces are :func:`ssd_surfaces` less each feature's ``Σ t²`` (see :func:`_partial_surfaces`).
     """
     h, w = np.shape(frame_a)
     offset = check_offset(offset)
@@ -122,23 +137,35 @@ def match(frame_a, frame_b, features, chunk=1024, offset=(0, 0)):
     fits = template_fits(x, y, w, h)
     x, y = x[fits], y[fits]
     out = np.zeros(len(x), PAIR_DTYPE)
+    bf = np.asarray(frame_b, np.float32)
     squares = window_squares(frame_b).astype(np.float32)
     for lo in range(0, len(x), chunk):
         xs, ys = x[lo:lo + chunk], y[lo:lo + chunk]
-        ssd, sx, sy = _surfaces(frame_a, frame_b, xs, ys, squares, offset)
-        n = len(xs)
-        k = np.arange(n)
-        best = ssd.reshape(n, -1).argmin(axis=1)        # argmin returns the first of equal minima
-        v, u = np.divmod(best, NU)
+        sx, sy = search_origin(xs, ys, w, h, offset)
+        tmpl = _templates(frame_a, xs, ys)
         o = out[lo:lo + chunk]
         o["x"], o["y"] = xs, ys
-        o["x2"], o["y2"] = sx + u + T_OFF, sy + v + T_OFF
-        o["ssd"] = ssd[k, v, u]
-        for name, (du, dv) in NEIGHBOURS.items():
-            inside = (u + du >= 0) & (u + du < NU) & (v + dv >= 0) & (v + dv < NV)
-            o[name] = np.where(inside, ssd[k, np.clip(v + dv, 0, NV - 1), np.clip(u + du, 0, NU - 1)], SSD_NONE)
-        for dv in (-1, 0, 1):                           # blank the 3×3 neighbourhood for `second`
-            for du in (-1, 0, 1):
-                ssd[k, np.clip(v + dv, 0, NV - 1), np.clip(u + du, 0, NU - 1)] = SSD_NONE
-        o["second"] = ssd.reshape(n, -1).min(axis=1)
+        _record(o, _partial_surfaces(tmpl, bf, sx, sy, squares), _template_squares(tmpl), sx, sy)
     return out, int((~fits).sum())
+
+
+def _record(o, partial, t2, sx, sy):
+    """Fill the match fields of pair records ``o`` from the features' partial surfaces (``Σ s² − 2 Σ t·s``,
+    overwritten), their ``Σ t²`` and search origins."""
+    n = len(partial)
+    k = np.arange(n)
+    flat = partial.reshape(n, -1)
+    best = flat.argmin(axis=1)                          # argmin returns the first of equal minima
+    v, u = np.divmod(best, NU)
+    o["x2"], o["y2"] = sx + u + T_OFF, sy + v + T_OFF
+    o["ssd"] = flat[k, best].astype(np.int64) + t2
+    # Neighbour rows and columns clamped into the surface, and whether they were inside it.
+    rows = {dv: (np.clip(v + dv, 0, NV - 1), (v + dv >= 0) & (v + dv < NV)) for dv in (-1, 0, 1)}
+    cols = {du: (np.clip(u + du, 0, NU - 1), (u + du >= 0) & (u + du < NU)) for du in (-1, 0, 1)}
+    for name, (du, dv) in NEIGHBOURS.items():
+        (r, r_in), (c, c_in) = rows[dv], cols[du]
+        o[name] = np.where(r_in & c_in, partial[k, r, c].astype(np.int64) + t2, SSD_NONE)
+    for r, _ in rows.values():                          # blank the 3×3 neighbourhood for `second`
+        for c, _ in cols.values():
+            partial[k, r, c] = np.inf
+    o["second"] = flat.min(axis=1).astype(np.int64) + t2
