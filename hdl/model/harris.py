@@ -1,7 +1,8 @@
 """Golden model of ``heliovision.hdl.harris`` (spec: ``docs/harris.md``). Every constant is a bit-level rule.
 
-The arithmetic is that of the spec, on whole images: 3×3 windows are shifted slices of a frame padded
-with zeros (the window generator's borders, ``docs/window.md``), the sums separable (exact integers).
+The arithmetic is that of the spec, on whole images: 3×3 windows are shifted slices of a frame (of
+the part where they lie in it, or padded with zeros as the window generator's borders,
+``docs/window.md``), the sums separable, in exact integers as narrow as the spec's widths allow.
 """
 
 import numpy as np
@@ -30,22 +31,37 @@ def _pad(a):
 
 def _box3(a):
     """Sum of every 3×3 window of ``a`` (zero outside), exact in ``a``'s integer type."""
-    p = _pad(a)
-    rows = p[:-2] + p[1:-1] + p[2:]
+    return _box3_inside(_pad(a))
+
+
+def _box3_inside(a):
+    """Sum of every 3×3 window that lies in ``a``: ``(H − 2, W − 2)``, the window centred on
+    ``a[y + 1, x + 1]`` at ``[y, x]``; exact in ``a``'s integer type."""
+    rows = a[:-2] + a[1:-1] + a[2:]
     return rows[:, :-2] + rows[:, 1:-1] + rows[:, 2:]
 
 
 def gradients(frame):
-    """Eqs. (1) and (2) where the 3×3 window lies in the frame: ``(gv, gh)``, int32 arrays of the
-    interior ``(H − 2, W − 2)`` (pixel ``(x, y)`` at ``[y − 1, x − 1]``).
+    """Eqs. (1) and (2) where the 3×3 window lies in the frame: ``(gv, gh)``, int16 arrays of the
+    interior ``(H − 2, W − 2)`` (pixel ``(x, y)`` at ``[y − 1, x − 1]``; ``|g| ≤ 3 · 255``).
 
     ``gv`` is the right column of the window minus its left column, ``gh`` the top row minus the
     bottom row.
     """
-    f = np.asarray(frame).astype(np.int32)
+    f = np.asarray(frame).astype(np.int16)
     cols = f[:-2] + f[1:-1] + f[2:]            # vertical 3-sums, (H − 2, W)
     rows = f[:, :-2] + f[:, 1:-1] + f[:, 2:]   # horizontal 3-sums, (H, W − 2)
     return cols[:, 2:] - cols[:, :-2], rows[:-2] - rows[2:]
+
+
+def _interior_products(frame):
+    """The reduced gradient products ``(pxx, pyy, pxy)`` of the interior ``(H − 2, W − 2)``: int16,
+    ``|p| ≤ 192² >> 4 = 2,304`` (the product itself, up to 192², in int32)."""
+    gv, gh = gradients(frame)
+    gv >>= GRAD_SHIFT
+    gh >>= GRAD_SHIFT
+    return tuple((np.multiply(p, q, dtype=np.int32) >> PROD_SHIFT).astype(np.int16)
+                 for p, q in ((gv, gv), (gh, gh), (gv, gh)))
 
 
 def products(frame, received=None):
@@ -53,28 +69,39 @@ def products(frame, received=None):
     valid: the window leaves the frame or was not all received)."""
     frame = np.asarray(frame)
     valid = inside_mask(*frame.shape[:2], 3, received)
-    gv, gh = gradients(frame)
-    gv >>= GRAD_SHIFT
-    gh >>= GRAD_SHIFT
     out = []
-    for p, q in ((gv, gv), (gh, gh), (gv, gh)):
+    for p in _interior_products(frame):
         full = np.zeros(frame.shape[:2], np.int32)
-        full[1:-1, 1:-1] = (p * q) >> PROD_SHIFT
+        full[1:-1, 1:-1] = p
         out.append(full if received is None else full * valid)
     return (*out, valid)
 
 
 def response(frame, received=None):
-    """Per-pixel Harris strength (13-bit, 0 where not defined) and the mask where it is defined."""
-    pxx, pyy, pxy, valid = products(frame, received)
-    # int32 holds every step: sums ≤ 20,736 in magnitude, det and trace² below 2³¹ (the spec's widths).
-    sxx, syy, sxy = (_box3(p) >> SUM_SHIFT for p in (pxx, pyy, pxy))
-    # Defined where the sum window is inside the image and all nine of its products are defined.
-    defined = inside_mask(*valid.shape, 3) & (_box3(valid.astype(np.int8)) == 9)
-    det = sxx * syy - sxy * sxy
+    """Per-pixel Harris strength (13-bit, 0 where not defined) and the mask where it is defined.
+
+    Computed where the sum window lies in the frame, ``[2:-2, 2:-2]``, from the products of the
+    whole interior: where the strength is defined all nine products of its block are valid, so
+    products not received need no masking there.
+    """
+    frame = np.asarray(frame)
+    h, w = frame.shape[:2]
+    # Sums ≤ 20,736 in magnitude fit int16; int32 holds det and trace², below 2³¹ (the spec's widths).
+    sxx, syy, sxy = ((_box3_inside(p) >> SUM_SHIFT).astype(np.int32) for p in _interior_products(frame))
+    r = sxx * syy
+    r -= sxy * sxy
     trace = sxx + syy
-    r = det - ((trace * trace) >> K_SHIFT)
-    return np.where(defined, strength_code(r), 0).astype(np.int32), defined
+    trace *= trace
+    trace >>= K_SHIFT
+    r -= trace
+    if received is None:            # all nine products lie in the frame: a 5×5 window
+        defined = inside_mask(h, w, 5)
+    else:                           # ... and were all received
+        valid = inside_mask(h, w, 3, received)
+        defined = inside_mask(h, w, 3) & (_box3(valid.astype(np.int8)) == 9)
+    strength = np.zeros((h, w), np.int32)
+    strength[2:-2, 2:-2] = strength_code(r)
+    return np.where(defined, strength, 0).astype(np.int32), defined
 
 
 def strength_code(r):
@@ -82,16 +109,16 @@ def strength_code(r):
 
     ``R ≤ 0`` gives 0; ``R < 512`` is itself; above, with ``n`` the bit length of R, the code is
     ``(n − 8) · 256`` plus the 8 bits after R's leading one (a floating-point code, exponent and
-    mantissa, so that ``code(a) ≤ code(b)`` whenever ``a ≤ b``). Computed from R as a float64, which
-    holds every integer below 2⁵³ exactly (the datapath's responses are below 2³¹): ``frexp`` gives
-    ``R = m · 2ⁿ`` with ``½ ≤ m < 1``, so ``⌊512 · m⌋`` is R's leading nine bits.
+    mantissa, so that ``code(a) ≤ code(b)`` whenever ``a ≤ b``). Read from the bits of R as a
+    float64, which holds every integer below 2⁵³ exactly (the datapath's responses are below 2³¹):
+    its exponent field is ``n − 1 + 1023`` and its mantissa's first 8 bits are those after the
+    leading one, so the word shifted right by 52 − 8 is ``(n + 1022) · 256`` plus those bits.
     """
     r = np.asarray(r)
-    code = np.array(np.maximum(r, 0), np.int64)
-    high = code >= 2 << MANTISSA_BITS
-    m, n = np.frexp(code[high].astype(np.float64))
-    lead = (m * (2 << MANTISSA_BITS)).astype(np.int64)          # the leading 9 bits, 256..511
-    code[high] = ((n.astype(np.int64) - MANTISSA_BITS - 1) << MANTISSA_BITS) + lead
+    code = r.astype(np.float64).view(np.int64)
+    code >>= 52 - MANTISSA_BITS                         # sign, exponent field and 8 bits after the one
+    code -= (1022 + MANTISSA_BITS) << MANTISSA_BITS
+    np.copyto(code, np.maximum(r, 0), where=r < 2 << MANTISSA_BITS)
     return code
 
 
@@ -134,7 +161,7 @@ def suppress(strength, threshold, nms=True):
 def features(frame, threshold=DEFAULT_THRESHOLD, nms=True, received=None):
     """Features of a frame in raster order: a structured array with ``x``, ``y``, ``strength``."""
     strength, _ = response(frame, received)
-    ys, xs = np.nonzero(suppress(strength, threshold, nms))
+    ys, xs = np.divmod(np.flatnonzero(suppress(strength, threshold, nms)), strength.shape[1])
     out = np.zeros(len(xs), dtype=[("x", np.uint16), ("y", np.uint16), ("strength", np.uint16)])
     out["x"], out["y"], out["strength"] = xs, ys, strength[ys, xs]
     return out
