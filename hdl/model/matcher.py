@@ -62,11 +62,11 @@ def template_fits(x, y, width, height):
 
 
 def window_squares(frame):
-    """``Σ b²`` over every 8×8 window of a frame, by its top-left corner: ``(H − 7, W − 7)`` float64,
-    exact (``cv2.sqrBoxFilter`` in float64: integer sums far below 2⁵³)."""
+    """``Σ b²`` over every 8×8 window of a frame, by its top-left corner: ``(H − 7, W − 7)`` float32,
+    exact (``cv2.sqrBoxFilter``: integer sums below 64 · 255² < 2²², exact in float32 in any order)."""
     import cv2
 
-    sums = cv2.sqrBoxFilter(np.asarray(frame, np.uint8), cv2.CV_64F, (T, T), anchor=(0, 0), normalize=False,
+    sums = cv2.sqrBoxFilter(np.asarray(frame, np.uint8), cv2.CV_32F, (T, T), anchor=(0, 0), normalize=False,
                             borderType=cv2.BORDER_CONSTANT)
     return sums[:1 - T, :1 - T]
 
@@ -80,17 +80,19 @@ def _templates(frame_a, x, y):
 def _partial_surfaces(tmpl, frame_b, sx, sy, squares):
     """``Σ s² − 2 Σ t·s`` of every template position: ``(N, NV, NU)`` float32, exact integers.
 
-    ``frame_b`` is frame B as float32, ``squares`` its :func:`window_squares` as float32, ``(sx, sy)``
-    the search origins. The term ``Σ t²`` of the SSD is left out: a constant per feature, it changes
+    ``frame_b`` is frame B as float32, ``squares`` its :func:`window_squares`, ``(sx, sy)`` the
+    search origins. The term ``Σ t²`` of the SSD is left out: a constant per feature, it changes
     no order among a feature's positions, and :func:`match` adds it to the few values it reports.
     """
     import cv2
 
     kernels = -2 * tmpl                                   # filter2D computes Σ kernel·s
     corr = np.empty((len(tmpl), SH, SW), np.float32)
-    for k, (sxk, syk) in enumerate(zip(sx.tolist(), sy.tolist())):
-        cv2.filter2D(frame_b[syk:syk + SH, sxk:sxk + SW], cv2.CV_32F, kernels[k], dst=corr[k], anchor=(0, 0),
-                     borderType=cv2.BORDER_CONSTANT)
+    # One call per feature, its arguments (src, ddepth, kernel, dst, anchor, delta, borderType) given
+    # by position: parsing keywords costs about a tenth of a call this small.
+    filter2d, depth, anchor, border = cv2.filter2D, cv2.CV_32F, (0, 0), cv2.BORDER_CONSTANT
+    for sxk, syk, kernel, dst in zip(sx.tolist(), sy.tolist(), kernels, corr):
+        filter2d(frame_b[syk:syk + SH, sxk:sxk + SW], depth, kernel, dst, anchor, 0, border)
     partial = np.lib.stride_tricks.sliding_window_view(squares, (NV, NU))[sy, sx]
     partial += corr[:, :NV, :NU]
     return partial
@@ -116,8 +118,7 @@ def ssd_surfaces(frame_a, frame_b, x, y, offset=(0, 0)):
     h, w = np.shape(frame_a)
     sx, sy = search_origin(x, y, w, h, offset)
     tmpl = _templates(frame_a, x, y)
-    partial = _partial_surfaces(tmpl, np.asarray(frame_b, np.float32), sx, sy,
-                                window_squares(frame_b).astype(np.float32))
+    partial = _partial_surfaces(tmpl, np.asarray(frame_b, np.float32), sx, sy, window_squares(frame_b))
     return (partial.astype(np.int32) + _template_squares(tmpl).astype(np.int32)[:, None, None]), sx, sy
 
 
@@ -138,7 +139,7 @@ def match(frame_a, frame_b, features, chunk=1024, offset=(0, 0)):
     x, y = x[fits], y[fits]
     out = np.zeros(len(x), PAIR_DTYPE)
     bf = np.asarray(frame_b, np.float32)
-    squares = window_squares(frame_b).astype(np.float32)
+    squares = window_squares(frame_b)
     for lo in range(0, len(x), chunk):
         xs, ys = x[lo:lo + chunk], y[lo:lo + chunk]
         sx, sy = search_origin(xs, ys, w, h, offset)
