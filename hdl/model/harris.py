@@ -94,14 +94,14 @@ def response(frame, received=None):
     trace *= trace
     trace >>= K_SHIFT
     r -= trace
-    if received is None:            # all nine products lie in the frame: a 5×5 window
-        defined = inside_mask(h, w, 5)
-    else:                           # ... and were all received
-        valid = inside_mask(h, w, 3, received)
-        defined = inside_mask(h, w, 3) & (_box3(valid.astype(np.int8)) == 9)
     strength = np.zeros((h, w), np.int32)
     strength[2:-2, 2:-2] = strength_code(r)
-    return np.where(defined, strength, 0).astype(np.int32), defined
+    if received is None:            # all nine products lie in the frame: a 5×5 window, [2:-2, 2:-2]
+        return strength, inside_mask(h, w, 5)
+    # ... and were all received.
+    defined = inside_mask(h, w, 3) & (_box3(inside_mask(h, w, 3, received).astype(np.int8)) == 9)
+    strength[~defined] = 0
+    return strength, defined
 
 
 def strength_code(r):
