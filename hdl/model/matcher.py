@@ -73,8 +73,8 @@ def window_squares(frame):
 
 def _templates(frame_a, x, y):
     """The 8×8 templates of features ``(x, y)`` of frame A: ``(N, 8, 8)`` float32."""
-    rows, cols = np.arange(T)[:, None], np.arange(T)[None, :]
-    return np.asarray(frame_a)[(y - T_OFF)[:, None, None] + rows, (x - T_OFF)[:, None, None] + cols].astype(np.float32)
+    windows = np.lib.stride_tricks.sliding_window_view(np.asarray(frame_a), (T, T))
+    return windows[y - T_OFF, x - T_OFF].astype(np.float32)
 
 
 def _partial_surfaces(tmpl, frame_b, sx, sy, squares):
