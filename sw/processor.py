@@ -213,9 +213,11 @@ def target_dict(estimate, dots):
 def process(frames, config=None, settings=None, backend="model", chunk=16, budget=None):
     """The sensor and the loop over a sequence of RGB frames, one :class:`FrameResult` at a time.
 
-    The sensor (:func:`heliovision.sw.sensor.run`) runs on chunks of ``chunk`` frames, each with the
-    last frame of the chunk before, so that results come while the sequence is long, and ``frames``
-    may be a generator (the frames need not all be in memory).
+    The sensor runs on chunks of ``chunk`` frames, so that results come while the sequence is long,
+    and ``frames`` may be a generator (the frames need not all be in memory): the model as a
+    :class:`heliovision.sw.sensor.ModelStream`, which keeps the previous frame's gray image and
+    features for the next pair; an RTL backend as a :func:`heliovision.sw.sensor.run` of each chunk
+    with the last frame of the chunk before.
 
     Parameters
     ----------
@@ -248,29 +250,28 @@ def process(frames, config=None, settings=None, backend="model", chunk=16, budge
     stepwise = budget is not None or guided           # each frame's configuration follows the last
     if stepwise:
         chunk = 1
-    configs = []                                      # of the previous and the current frame
+    # The model keeps the previous frame's state between chunks; an RTL run starts from the
+    # previous frame again (its results for it are dropped).
+    stream = sensor.ModelStream() if backend == "model" else None
 
     def flush():
         nonlocal previous, base
-        given = ([previous] if previous is not None else []) + batch
-        if not stepwise:
-            out = sensor.run(given, config, backend=backend).frames
+        cfg = config
+        if budget is not None:
+            cfg = dataclasses.replace(cfg, threshold=budget.threshold)
+        if guided:
+            cfg = dataclasses.replace(cfg, search_offset=loop.search_offset)
+        if stream is not None:
+            out = [stream.step(rgb, cfg) for rgb in batch]
         else:
-            cfg = config
-            if budget is not None:
-                cfg = dataclasses.replace(cfg, threshold=budget.threshold)
-            if guided:
-                cfg = dataclasses.replace(cfg, search_offset=loop.search_offset)
-            configs[:] = configs[-1:] + [cfg]
-            cfgs = configs[-len(given):]
-            out = sensor.run(given, cfgs if backend == "model" else cfgs[-1], backend=backend).frames
+            given = ([previous] if previous is not None else []) + batch
+            out = sensor.run(given, cfg, backend=backend).frames[len(given) - len(batch):]
+        if budget is not None:
             last = out[-1]
-            if budget is not None:
-                budget.update(len(last.features) if last.features is not None
-                              else last.counters.get("HARRIS_FRAME_FEATURES", budget.target))
-        skip = 1 if previous is not None else 0
+            budget.update(len(last.features) if last.features is not None
+                          else last.counters.get("HARRIS_FRAME_FEATURES", budget.target))
         results = []
-        for f in out[skip:]:
+        for f in out:
             f = dataclasses.replace(f, k=base)
             base += 1
             results.append(loop.step(f))

@@ -171,11 +171,9 @@ def run(frames, config=None, backend="model", groups=4, lanes=4, tap=None, fps=3
     frames = [np.asarray(f) for f in frames]
     if not frames:
         raise ValueError("no frames")
-    bad = [k for k, f in enumerate(frames) if f.dtype != np.uint8 or f.ndim != 3 or f.shape[2] != 3
-           or f.shape != frames[0].shape]
+    bad = [k for k, f in enumerate(frames) if not _is_frame(f, frames[0].shape)]
     if bad:
-        raise ValueError(f"frame {bad[0]}: {frames[bad[0]].dtype} {frames[bad[0]].shape}; frames must be uint8 "
-                         f"(H, W, 3), all of the first frame's shape {frames[0].shape}")
+        raise ValueError(_bad_frame(bad[0], frames[bad[0]], frames[0].shape))
     if backend not in BACKENDS:
         raise ValueError(f"backend {backend!r}: one of {', '.join(BACKENDS)}")
     if tap is not None and tap not in TAP_SOURCES:
@@ -200,6 +198,36 @@ def run(frames, config=None, backend="model", groups=4, lanes=4, tap=None, fps=3
         f.search_offset = tuple(config.search_offset)
     return Run(results, backend,
                tap_frames(cap.records["tap"], w, h, tap) if tap else [], simulation_report(cap))
+
+
+def _is_frame(frame, shape):
+    return frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3 and frame.shape == shape
+
+
+def _bad_frame(k, frame, shape):
+    return (f"frame {k}: {frame.dtype} {frame.shape}; frames must be uint8 (H, W, 3), all of the first "
+            f"frame's shape {shape}")
+
+
+class ModelStream:
+    """The model backend of :func:`run` fed one frame at a time: :meth:`step` returns the frame's
+    :class:`heliovision.hdl.model.sensor.Frame`. The previous frame's gray image and features are
+    kept for the pair, where a :func:`run` of each new frame together with the previous one would
+    put the previous one through every model again."""
+
+    def __init__(self):
+        self._stream, self._shape = model.Stream(), None
+
+    def step(self, rgb, config=None):
+        """The next frame ``rgb`` with ``config`` (a :class:`Config`; its ``search_offset`` is the
+        one of the pair the frame closes); ``ValueError`` as :func:`run` for a frame that is not
+        uint8 ``(H, W, 3)`` of the first frame's shape."""
+        rgb = np.asarray(rgb)
+        if self._shape is None:
+            self._shape = rgb.shape
+        if not _is_frame(rgb, self._shape):
+            raise ValueError(_bad_frame(self._stream.k, rgb, self._shape))
+        return self._stream.step(rgb, (config or Config()).model_config())
 
 
 def writes(config, tap=None):

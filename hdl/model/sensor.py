@@ -50,23 +50,38 @@ class Frame:
     search_offset: tuple = (0, 0)
 
 
+class Stream:
+    """The sensor fed one RGB frame at a time: :meth:`step` gives the frame's :class:`Frame`. It
+    keeps what the next pair needs, the frame's gray image and features (the frame store's and the
+    feature buffer's contents), so that no frame goes through the models twice."""
+
+    def __init__(self):
+        self.k = 0
+        self._previous = None           # (gray, features) of the frame before
+
+    def step(self, rgb, config):
+        """The :class:`Frame` of the next frame ``rgb``, admitted with the :class:`Config` ``config``
+        (whose ``search_offset`` is that of the pair it closes)."""
+        rgb = np.asarray(rgb, np.uint8)
+        gray = rgb2gray(rgb)
+        feats = harris.features(gray, config.threshold)
+        if self._previous is None:
+            pairs, skipped = np.zeros(0, matcher.PAIR_DTYPE), 0
+        else:
+            previous_gray, previous_feats = self._previous
+            pairs, skipped = matcher.match(previous_gray, gray, previous_feats, offset=config.search_offset)
+        recs = streaks(classify(rgb2hsv(rgb), config.table, config.enable))
+        frame = Frame(self.k, pairs, skipped, recs, feats, search_offset=tuple(config.search_offset))
+        self.k, self._previous = self.k + 1, (gray, feats)
+        return frame
+
+
 def run(frames, config):
     """Per RGB frame, the :class:`Frame` the sensor reports; ``config`` is one :class:`Config` or one
     per frame (the configuration a frame was admitted with, ``docs/sensor.md``)."""
     configs = config if isinstance(config, (list, tuple)) else [config] * len(frames)
-    out, previous = [], None
-    for k, (rgb, config) in enumerate(zip(frames, configs)):
-        rgb = np.asarray(rgb, np.uint8)
-        gray = rgb2gray(rgb)
-        feats = harris.features(gray, config.threshold)
-        if previous is None:
-            pairs, skipped = np.zeros(0, matcher.PAIR_DTYPE), 0
-        else:
-            pairs, skipped = matcher.match(previous[0], gray, previous[1], offset=config.search_offset)
-        recs = streaks(classify(rgb2hsv(rgb), config.table, config.enable))
-        out.append(Frame(k, pairs, skipped, recs, feats, search_offset=tuple(config.search_offset)))
-        previous = (gray, feats)
-    return out
+    stream = Stream()
+    return [stream.step(rgb, c) for rgb, c in zip(frames, configs)]
 
 
 def tap_image(rgb, config, tap):
