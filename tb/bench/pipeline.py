@@ -19,13 +19,20 @@ from heliovision.hdl.model.hsv import rgb2hsv
 from heliovision.hdl.model.rgb2gray import rgb2gray
 from heliovision.hdl.model.streak import streaks
 from heliovision.sw import processor, scenes, sensor
+from heliovision.sw.budget import FeatureBudget
 
 FRAMES = 16
+#: Issue 14's load: about 2,000 features a frame, held by the feature budget as `drift` holds its own.
+BUDGET = 2000
 
 FIGURES = {
     "pipeline.model_fps": "sensor models + processor loop, 640x480 zoomed-out ground, one process, frames/s",
     "pipeline.model_fps_cpu": "  the same per second of the process's CPU time (what a core of its own gives)",
     "pipeline.features_per_frame": "  Harris features per frame in that run (default threshold), median",
+    "pipeline.budget_fps": f"the same through processor.process with a budget of {BUDGET:,} features (drift's path), "
+                           "frames/s",
+    "pipeline.budget_fps_cpu": "  the same per CPU second",
+    "pipeline.budget_features_per_frame": "  features per frame in that run, median after the budget's first 3 frames",
     "pipeline.harris_ms": "  of which Harris model (rgb2gray + detector), ms per frame",
     "pipeline.matcher_ms": "  correlator model, ms per frame pair",
     "pipeline.colour_ms": "  HSV + classes + streaks models, ms per frame",
@@ -96,6 +103,9 @@ def run():
     loop = processor.Processor(frames[0].shape[1], frames[0].shape[0])
     results = [loop.step(f) for f in out]
     t2, c2 = time.perf_counter(), time.process_time()
+    c3, t3 = time.process_time(), time.perf_counter()
+    budgeted = list(processor.process(frames, budget=FeatureBudget(BUDGET)))
+    t4, c4 = time.perf_counter(), time.process_time()
     t_h, t_m, t_c = _stage_times(frames)
     feats = [r.drift.features for r in results[1:]]
     wall, cpu, demo = _demo()
@@ -104,6 +114,9 @@ def run():
         "pipeline.model_fps": len(frames) / (t2 - t0),
         "pipeline.model_fps_cpu": len(frames) / (c2 - c0),
         "pipeline.features_per_frame": int(np.median(feats)),
+        "pipeline.budget_fps": len(frames) / (t4 - t3),
+        "pipeline.budget_fps_cpu": len(frames) / (c4 - c3),
+        "pipeline.budget_features_per_frame": int(np.median([r.drift.features for r in budgeted[3:]])),
         "pipeline.harris_ms": t_h,
         "pipeline.matcher_ms": t_m,
         "pipeline.colour_ms": t_c,
