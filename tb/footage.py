@@ -10,19 +10,28 @@ import cv2
 import numpy as np
 
 from heliovision.sw import drift, processor, scenes, sensor
-from heliovision.sw.budget import FeatureBudget
+from heliovision.sw.budget import PAPER_FEATURES, FeatureBudget
 from heliovision.sw.similarity import Similarity
 from tb import images
 
 W, H = 320, 240
 
 
-def hover_sequence(photo, pairs, seed=1, blur=2.0, contrast=1.0, width=W, height=H):
+def hover_sequence(photo, pairs, seed=1, blur=2.0, contrast=1.0, width=W, height=H, patch=False):
     """A :class:`heliovision.sw.scenes.Sequence` of ``pairs + 1`` frames over photograph ``photo``
-    (:data:`tb.images.PHOTOS`), its contrast about its mean scaled by ``contrast``."""
+    (:data:`tb.images.PHOTOS`), its contrast about its mean scaled by ``contrast``. With ``patch``
+    the ground's top-left quarter keeps its contrast and the rest is also blurred by 3 px: one
+    textured patch, the frame's top-left quarter, where every feature of a global threshold lies."""
     rng = np.random.default_rng(seed)
     g = images.photo(photo, 2.0).astype(np.float32)
-    g = np.clip(128 + (g - g.mean()) * contrast, 0, 255).astype(np.uint8)
+    dull = np.clip(128 + (g - g.mean()) * contrast, 0, 255)
+    if patch:
+        h, w = g.shape
+        sharp = np.zeros_like(g)
+        sharp[: h // 2, : w // 2] = 1
+        sharp = cv2.GaussianBlur(sharp, (0, 0), 10)
+        dull = sharp * np.clip(g, 0, 255) + (1 - sharp) * cv2.GaussianBlur(dull, (0, 0), 3)
+    g = dull.astype(np.uint8)
     truth = [scenes.about_centre(1 + rng.normal(0, 0.003), rng.normal(0, 0.5), *rng.normal(0, 2, 2), width, height)
              for _ in range(pairs)]
     return scenes.motion_sequence(truth, np.repeat(g[..., None], 3, 2), scenes.Camera(blur=blur, seed=seed),
@@ -47,19 +56,23 @@ def lk_similarity(a, b):
     return Similarity.from_complex(complex(m[0, 0], m[1, 0]), complex(m[0, 2], m[1, 2]))
 
 
-def compare(seq):
-    """Our drift (the model sensor and ``drift``'s defaults: the feature budget) against
+def compare(seq, target=PAPER_FEATURES):
+    """Our drift (the model sensor and ``drift``'s defaults: a feature budget of ``target``) against
     :func:`lk_similarity` over ``seq``: a dict of the pairs OpenCV has valid (``lk_valid``), the share of
     those our drift has valid (``valid_share``), the median distance between the two estimates of the
     frame centre's motion over the pairs both have (``median_diff_px``) and each one's median error
-    against the truth (``ours_err_px``, ``lk_err_px``)."""
+    against the truth (``ours_err_px``, ``lk_err_px``), and each one's median rotation error in degrees
+    (``ours_rot_err_deg``, ``lk_rot_err_deg``)."""
     h, w = seq.frames[0].shape[:2]
     ours = [r.drift for r in processor.process(seq.frames, sensor.Config(), processor.Settings(target=False),
-                                               budget=FeatureBudget())][1:]
+                                               budget=FeatureBudget(target))][1:]
     refs = [lk_similarity(a, b) for a, b in zip(seq.frames, seq.frames[1:])]
 
     def dist(s, t):
         return float(np.hypot(*np.subtract(drift.centre_shift(s, w, h), drift.centre_shift(t, w, h))))
+
+    def turn(s, t):
+        return abs(s.rotation_deg - t.rotation_deg)
 
     both = [(o, r, t) for o, r, t in zip(ours, refs, seq.truth) if r is not None]
     valid = [(o, r, t) for o, r, t in both if o.valid]
@@ -69,5 +82,7 @@ def compare(seq):
         "median_diff_px": float(np.median([dist(o.similarity, r) for o, r, _ in valid])) if valid else None,
         "ours_err_px": float(np.median([dist(o.similarity, t) for o, _, t in valid])) if valid else None,
         "lk_err_px": float(np.median([dist(r, t) for _, r, t in both])) if both else None,
+        "ours_rot_err_deg": float(np.median([turn(o.similarity, t) for o, _, t in valid])) if valid else None,
+        "lk_rot_err_deg": float(np.median([turn(r, t) for _, r, t in both])) if both else None,
         "invalid_reasons": sorted({o.reason for o, _, _ in both if not o.valid}),
     }

@@ -5,8 +5,10 @@ import functools
 import numpy as np
 import pytest
 
-from heliovision.hdl.model import matcher
+from heliovision.hdl.model import harris, matcher
+from heliovision.hdl.model.rgb2gray import rgb2gray
 from heliovision.sw import drift, processor, scenes, sensor
+from heliovision.sw.budget import PAPER_FEATURES, FeatureBudget
 from heliovision.sw.similarity import Similarity
 from tb import footage, images
 
@@ -186,3 +188,22 @@ def test_hover_footage_over_photographed_ground_as_opencv(photo):
     res = footage.compare(footage.hover_sequence(photo, 30, seed=1, blur=2.0, contrast=0.3))
     assert res["lk_valid"] == 30 and res["valid_share"] >= 0.95, res
     assert res["median_diff_px"] <= 0.25 and res["ours_err_px"] <= 0.1, res
+
+
+def test_drift_holds_when_features_cluster_on_one_patch():
+    """Issue 13's clustering check. Ground textured in one patch only (the frame's top-left quarter;
+    elsewhere blurred and at 0.3 of its contrast) puts ≥ 90 % of a budget's features on the patch, at
+    the paper's density (2,636 per 640×480): the threshold is global, there is no per-tile budget. The
+    similarity still holds as OpenCV's does (20 pairs, 320×240): valid on ≥ 95 % of its valid pairs,
+    the centre's motion within 0.25 px of it, rotation within 0.05° of the truth (medians)."""
+    seq = footage.hover_sequence("gravel", 20, seed=1, blur=1.0, contrast=0.3, patch=True)
+    target = PAPER_FEATURES * W * H // (640 * 480)
+    gray, budget = rgb2gray(seq.frames[0]), FeatureBudget(target)
+    for _ in range(6):                                  # the threshold the budget settles at
+        feats = harris.features(gray, budget.threshold)
+        budget.update(len(feats))
+    on_patch = np.mean((feats["x"] < W // 2) & (feats["y"] < H // 2))
+    assert len(feats) >= target // 2 and on_patch >= 0.9, (len(feats), on_patch)
+    res = footage.compare(seq, target)
+    assert res["lk_valid"] == 20 and res["valid_share"] >= 0.95, res
+    assert res["median_diff_px"] <= 0.25 and res["ours_rot_err_deg"] <= 0.05, res
