@@ -350,7 +350,10 @@ def main(argv=None):
             continue
         results[name] = {k: v for k, v in r.items() if k != "cached"}
         OUT.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(results, indent=1, sort_keys=True) + "\n")
+        # Read again before writing: another make pnr (say, the sensor's, which takes half an hour)
+        # may have stored its cores meanwhile.
+        stored = json.loads(path.read_text()) if path.exists() else {}
+        path.write_text(json.dumps({**stored, name: results[name]}, indent=1, sort_keys=True) + "\n")
         for line in summary(name, r):
             print(line, flush=True)
         if not r["meets"]:
