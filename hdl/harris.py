@@ -4,6 +4,9 @@ Three stages, each behind a 3×3 window generator: gradient products, the respon
 products, and non-maximum suppression with the feature output.
 """
 
+import functools
+import operator
+
 from amaranth import Cat, Const, Module, Mux, Signal, signed
 from amaranth.lib import data, stream, wiring
 from amaranth.lib.fifo import SyncFIFOBuffered
@@ -11,7 +14,7 @@ from amaranth.lib.wiring import In, Out, connect
 
 from heliovision.hdl.limits import MAX_HEIGHT, MAX_WIDTH
 from heliovision.hdl.model import harris as spec
-from heliovision.hdl.pipeline import Pipeline
+from heliovision.hdl.pipeline import Pipeline, registered
 from heliovision.hdl.pixel import check_geometry, pixel_stream
 from heliovision.hdl.window import WindowGenerator, WindowLayout
 
@@ -114,14 +117,19 @@ class HarrisResponse(wiring.Component):
 def strength_code(m, r):
     """The 13-bit strength code of a signed response ``r`` (``docs/harris.md``; model
     ``strength_code``): 0 for R ≤ 0, R below 2^9, else exponent ``n − 8`` and the 8 bits after the
-    leading one at bit ``n − 1``."""
+    leading one at bit ``n − 1``.
+
+    The leading one is found in parallel (bit ``n − 1`` set and none above it, for each ``n``) and
+    its field selected by an OR of masked terms: a chain of 22 priority multiplexers, one per bit,
+    did not fit a 100 MHz cycle.
+    """
+    lead, top = spec.MANTISSA_BITS + 1, len(r) - 1       # bit `top` is the sign
     code = Signal(spec.STRENGTH_BITS)
-    lead = spec.MANTISSA_BITS + 1
-    with m.If(r > 0):
-        m.d.comb += code.eq(r[:lead])
-    for n in range(lead + 1, len(r)):               # the highest set bit's statement is the last to apply
-        with m.If((r > 0) & r[n - 1]):
-            m.d.comb += code.eq(Cat(r[n - lead:n - 1], Const(n - spec.MANTISSA_BITS, spec.STRENGTH_BITS - 8)))
+    terms = [Mux(r[lead:top].any(), 0, r[:lead])]        # R < 2^9: itself
+    for n in range(lead + 1, top + 1):
+        first = r[n - 1] if n == top else r[n - 1] & ~r[n:top].any()
+        terms.append(Mux(first, Cat(r[n - lead:n - 1], Const(n - spec.MANTISSA_BITS, spec.STRENGTH_BITS - 8)), 0))
+    m.d.comb += code.eq(Mux(r > 0, functools.reduce(operator.or_, terms), 0))
     return code
 
 
@@ -161,7 +169,12 @@ class HarrisSuppress(wiring.Component):
         s1 = p.stage(strength=c, x=w.x, y=w.y, sof=w.sof, eol=w.eol,
                      feature=peak & in_border & (c >= thr),
                      eof=(w.x == W - 1) & (w.y == H - 1))
-        m.d.comb += eof_blocked.eq(p.valid_at(s1) & s1.eof & ~fifo.w_rdy)
+        # Whether the end-of-frame record may have to wait, from the last cycle's level: the level
+        # grows by one a cycle at most, so below depth − 2 then, the FIFO has room now. The stall of
+        # the whole detector then starts at a register, not at the FIFO's level compare (timing);
+        # the record waits for two free entries, not one.
+        crowded = registered(m, "eof_crowded", fifo.w_level >= self.fifo_depth - 2)
+        m.d.comb += eof_blocked.eq(p.valid_at(s1) & s1.eof & crowded)
         p.output(data=s1.strength, sof=s1.sof, eol=s1.eol)
 
         # Keep the last FIFO entry for the end-of-frame record.
@@ -200,8 +213,8 @@ class Harris(wiring.Component):
         3×3 non-maximum suppression (default). Off, every pixel at or above the threshold is a
         feature (the paper's mode).
     fifo_depth : int
-        Feature FIFO entries (one is kept for the end-of-frame record). 4,096 holds more than the
-        paper's 2,636 features of a frame even if the consumer takes none during the frame.
+        Feature FIFO entries, at least 4 (one is kept for the end-of-frame record). 4,096 holds more
+        than the paper's 2,636 features of a frame even if the consumer takes none during the frame.
 
     Attributes
     ----------
@@ -223,6 +236,9 @@ class Harris(wiring.Component):
 
     def __init__(self, width=640, height=480, nms=True, fifo_depth=4096):
         check_geometry(width, height, min_size=2 * spec.BORDER + 1)
+        if fifo_depth < 4:
+            raise ValueError(f"fifo_depth {fifo_depth}: at least 4 (the end-of-frame record's entry and "
+                             "the two its wait is decided early by)")
         self.width, self.height, self.nms, self.fifo_depth = width, height, nms, fifo_depth
         super().__init__({
             "i": In(pixel_stream(8)),

@@ -110,6 +110,35 @@ def test_model_strength_code_equals_the_spec():
     assert model.strength_code(r).tolist() == [_spec_code(int(v)) for v in r]
 
 
+def test_rtl_strength_code_equals_the_model():
+    """The datapath's code function (``hdl/harris.py``, ``strength_code``) against the model on
+    every bit length of R and its neighbours, the linear range's ends, negatives and random values:
+    the frames of the cocotb benches reach only the exponents their textures give."""
+    from amaranth import Signal, signed
+    from amaranth.sim import Simulator
+
+    from heliovision.hdl.harris import strength_code
+
+    rng = np.random.default_rng(3)
+    powers = ((1 << np.arange(1, 31)) + np.array([[-1], [0], [1]])).ravel()
+    values = np.concatenate([np.arange(-3, 520), [-(1 << 31), (1 << 31) - 1], powers,
+                             rng.integers(-(1 << 31), 1 << 31, 400), rng.integers(1, 1 << 20, 400)])
+    m = Module()
+    r = Signal(signed(32))
+    code = strength_code(m, r)
+    got = []
+
+    async def bench(ctx):
+        for v in values.tolist():
+            ctx.set(r, v)
+            got.append(ctx.get(code))
+
+    sim = Simulator(m)
+    sim.add_testbench(bench)
+    sim.run()
+    assert got == model.strength_code(values).tolist()
+
+
 def test_model_plateau_tie_rule():
     strength = np.zeros((9, 9), np.int64)
     strength[4, 4:6] = 7                       # two equal neighbours: the first in raster order wins
@@ -257,8 +286,9 @@ def test_rtl_feature_overflow_is_counted(sim):
 
 def test_rtl_end_of_frame_waits_for_fifo_room(sim):
     """A consumer that stalls across frame ends with a 4-entry FIFO: the end-of-frame record must
-    wait for room without the response stream repeating words (it did, found in review)."""
-    _sim(sim, [16, 9], fifo_depth=4, kinds=["noise"] * 6, pattern="none", overflow=True,
+    wait for room without the response stream repeating words (it did, found in review). 24×12
+    noise has 4 to 8 features a frame, more than the FIFO holds, so stalled frames drop some."""
+    _sim(sim, [24, 12], fifo_depth=4, kinds=["noise"] * 6, pattern="none", overflow=True,
          consumer="stalled", seed=28)
 
 
