@@ -111,9 +111,15 @@ class FrameStore(wiring.Component):
         px = i.payload.data
         start = ~in_frame                            # a good pixel here carries sof
         row = Mux(start, free << self.slot_shift, row_addr)
+        # A frame's first pixel (x = 0) ends no word and no row unless W = 1; after it `row_addr`
+        # holds the row, so the additions below need no slot choice in front of them (timing:
+        # `free`'s comparisons, then an adder).
+        base = row if W == 1 else row_addr
+        addr, next_row = base + (x >> 2), base + self.words_per_row
+        row_y = Mux(start, 0, y) if W == 1 else y    # y is the last frame's until its first pixel
         byte = x[:2]
         word_done = (byte == 3) | (x == W - 1)
-        final = (x == W - 1) & (y == H - 1)
+        final = (x == W - 1) & (row_y == H - 1)
         final_pending = Signal()                     # the frame's last write is in the request register
         number = Signal(16)                          # number of the frame being written
         m.d.comb += self.frame.eq(number)
@@ -132,15 +138,15 @@ class FrameStore(wiring.Component):
             with m.Else():
                 m.d.sync += [
                     req.valid.eq(1), req.payload.we.eq(1),
-                    req.payload.addr.eq(row + (x >> 2)),
+                    req.payload.addr.eq(addr),
                     # Bytes above `byte` in acc are stale at a row's end: keep only those below it.
                     req.payload.data.eq((acc & ((Const(1, 32) << (byte * 8)) - 1)) | (px << (byte * 8))),
                     req.payload.be.eq(((2 << byte) - 1)[:4]),       # bytes 0..byte
                     final_pending.eq(final),
                 ]
             with m.If(x == W - 1):
-                m.d.sync += [x.eq(0), y.eq(y + 1), row_addr.eq(row + self.words_per_row)]
-                with m.If(y == H - 1):
+                m.d.sync += [x.eq(0), y.eq(row_y + 1), row_addr.eq(next_row)]
+                with m.If(row_y == H - 1):
                     m.d.sync += in_frame.eq(0)
             with m.Else():
                 m.d.sync += row_addr.eq(row)

@@ -210,3 +210,9 @@ def test_rtl_held_pair_is_never_overwritten(sim):
 def test_rtl_resynchronises_after_frame_errors(sim):
     faults = [None, None, "short", None, "bad_eol", None, "bad_start", "junk", None, "long", None, None]
     _sim(sim, [22, 10], kinds=KINDS, faults=faults, pattern="random", matcher_delay=0, seed=63)
+
+
+def test_rtl_one_pixel_wide_frames(sim):
+    """A frame one pixel wide ends a word and a row at its first pixel, where the row address is
+    the slot's just chosen (the store's only such case)."""
+    _sim(sim, [1, 6], kinds=KINDS, pattern="random", matcher_delay=0, seed=65)
