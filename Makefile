@@ -8,8 +8,8 @@ BENCH  ?=
 JOBS   ?= 2
 CORES  ?=
 
-# make pnr's options (tb/pnr.py reads them from the environment)
-export PNR_SEEDS PNR_ALLOW_FAIL PNR_FORCE
+# make pnr's options (tb/pnr.py reads them from the environment), and make bench's FOOTAGE
+export PNR_SEEDS PNR_ALLOW_FAIL PNR_FORCE FOOTAGE
 # Amaranth orders a module's clock-domain ports by Python's string hashing: a fixed seed gives the same
 # Verilog in every run, which make pnr's reuse of results (keyed by the Verilog) needs.
 synth pnr bench verilog ise: export PYTHONHASHSEED := 0
@@ -64,7 +64,7 @@ lint: verilog
 	$(VPY) -m tb.lint build/verilog
 	$(VENV)/bin/ruff check hdl sw tb
 
-## make bench [BENCH=group]: measured figures, also in build/bench/results.json
+## make bench [BENCH=group] [FOOTAGE=video]: measured figures, also in build/bench/results.json
 bench: $(VENV)/.pnr
 	$(VPY) -m tb.bench $(BENCH)
 

@@ -9,6 +9,7 @@ blur and noise, over a photograph enlarged 2× (so the ground is soft before the
 import cv2
 import numpy as np
 
+from heliovision.hdl.model import matcher
 from heliovision.sw import drift, processor, scenes, sensor
 from heliovision.sw.budget import PAPER_FEATURES, FeatureBudget
 from heliovision.sw.similarity import Similarity
@@ -56,17 +57,18 @@ def lk_similarity(a, b):
     return Similarity.from_complex(complex(m[0, 0], m[1, 0]), complex(m[0, 2], m[1, 2]))
 
 
-def compare(seq, target=PAPER_FEATURES):
+def compare(frames, truth=None, target=PAPER_FEATURES):
     """Our drift (the model sensor and ``drift``'s defaults: a feature budget of ``target``) against
-    :func:`lk_similarity` over ``seq``: a dict of the pairs OpenCV has valid (``lk_valid``), the share of
-    those our drift has valid (``valid_share``), the median distance between the two estimates of the
-    frame centre's motion over the pairs both have (``median_diff_px``) and each one's median error
-    against the truth (``ours_err_px``, ``lk_err_px``), and each one's median rotation error in degrees
-    (``ours_rot_err_deg``, ``lk_rot_err_deg``)."""
-    h, w = seq.frames[0].shape[:2]
-    ours = [r.drift for r in processor.process(seq.frames, sensor.Config(), processor.Settings(target=False),
+    :func:`lk_similarity` over RGB ``frames``: a dict of the pairs OpenCV has valid (``lk_valid``), the
+    share of those our drift has valid (``valid_share``), the median distance between the two
+    estimates of the frame centre's motion over the pairs both have (``median_diff_px``), and with
+    the true similarities ``truth`` (one per pair) each one's median error against them
+    (``ours_err_px``, ``lk_err_px``) and median rotation error in degrees (``ours_rot_err_deg``,
+    ``lk_rot_err_deg``)."""
+    h, w = frames[0].shape[:2]
+    ours = [r.drift for r in processor.process(frames, sensor.Config(), processor.Settings(target=False),
                                                budget=FeatureBudget(target))][1:]
-    refs = [lk_similarity(a, b) for a, b in zip(seq.frames, seq.frames[1:])]
+    refs = [lk_similarity(a, b) for a, b in zip(frames, frames[1:])]
 
     def dist(s, t):
         return float(np.hypot(*np.subtract(drift.centre_shift(s, w, h), drift.centre_shift(t, w, h))))
@@ -74,15 +76,33 @@ def compare(seq, target=PAPER_FEATURES):
     def turn(s, t):
         return abs(s.rotation_deg - t.rotation_deg)
 
-    both = [(o, r, t) for o, r, t in zip(ours, refs, seq.truth) if r is not None]
+    def median(values):
+        return float(np.median(values)) if values else None
+
+    both = [(o, r, t) for o, r, t in zip(ours, refs, truth or [None] * len(refs)) if r is not None]
     valid = [(o, r, t) for o, r, t in both if o.valid]
-    return {
+    out = {
         "lk_valid": len(both),
         "valid_share": len(valid) / max(len(both), 1),
-        "median_diff_px": float(np.median([dist(o.similarity, r) for o, r, _ in valid])) if valid else None,
-        "ours_err_px": float(np.median([dist(o.similarity, t) for o, _, t in valid])) if valid else None,
-        "lk_err_px": float(np.median([dist(r, t) for _, r, t in both])) if both else None,
-        "ours_rot_err_deg": float(np.median([turn(o.similarity, t) for o, _, t in valid])) if valid else None,
-        "lk_rot_err_deg": float(np.median([turn(r, t) for _, r, t in both])) if both else None,
+        "median_diff_px": median([dist(o.similarity, r) for o, r, _ in valid]),
         "invalid_reasons": sorted({o.reason for o, _, _ in both if not o.valid}),
     }
+    if truth is not None:
+        out.update(ours_err_px=median([dist(o.similarity, t) for o, _, t in valid]),
+                   lk_err_px=median([dist(r, t) for _, r, t in both]),
+                   ours_rot_err_deg=median([turn(o.similarity, t) for o, _, t in valid]),
+                   lk_rot_err_deg=median([turn(r, t) for _, r, t in both]))
+    return out
+
+
+def user_footage(source, width=W, height=H, limit=300):
+    """The frames of a video, directory or glob (``heliovision.sw.sensor.read_frames``), at most
+    ``limit``, each made to fit ``width × height`` (area interpolation) if larger: the issue's real
+    footage was 320×240."""
+    frames = sensor.read_frames([source], limit)
+    h, w = frames[0].shape[:2]
+    scale = min(1.0, width / w, height / h)
+    if scale < 1:
+        size = (max(matcher.SW, round(w * scale)), max(matcher.SH, round(h * scale)))
+        frames = [cv2.resize(f, size, interpolation=cv2.INTER_AREA) for f in frames]
+    return frames

@@ -185,7 +185,8 @@ def test_hover_footage_over_photographed_ground_as_opencv(photo):
     at 0.3 of its contrast, 320×240, 30 pairs: valid on ≥ 95 % of the pairs OpenCV's LK pipeline has
     valid, the frame centre's motion within 0.25 px of OpenCV's (median). The first pair may be
     lost: its threshold is the default, before the budget has seen a frame."""
-    res = footage.compare(footage.hover_sequence(photo, 30, seed=1, blur=2.0, contrast=0.3))
+    seq = footage.hover_sequence(photo, 30, seed=1, blur=2.0, contrast=0.3)
+    res = footage.compare(seq.frames, seq.truth)
     assert res["lk_valid"] == 30 and res["valid_share"] >= 0.95, res
     assert res["median_diff_px"] <= 0.25 and res["ours_err_px"] <= 0.1, res
 
@@ -204,6 +205,6 @@ def test_drift_holds_when_features_cluster_on_one_patch():
         budget.update(len(feats))
     on_patch = np.mean((feats["x"] < W // 2) & (feats["y"] < H // 2))
     assert len(feats) >= target // 2 and on_patch >= 0.9, (len(feats), on_patch)
-    res = footage.compare(seq, target)
+    res = footage.compare(seq.frames, seq.truth, target)
     assert res["lk_valid"] == 20 and res["valid_share"] >= 0.95, res
     assert res["median_diff_px"] <= 0.25 and res["ours_rot_err_deg"] <= 0.05, res
