@@ -21,6 +21,7 @@ from heliovision.hdl.pixel import PixelLayout, RGBLayout, pixel_stream
 from heliovision.hdl.rank import RankTransform
 from heliovision.hdl.reframe import Reframer
 from heliovision.hdl.rgb2gray import RGBToGray
+from heliovision.hdl.skid import SkidBuffer
 from heliovision.hdl.sram import ADDR_BITS, SRAMController, sram_bus
 from heliovision.hdl.ssd_group import MatchLayout
 from heliovision.hdl.tap import TAP_BITS, ImageTap
@@ -176,14 +177,14 @@ class VisionSensor(wiring.Component):
         m.submodules.rgb_fork = rgb_fork = Broadcast(PixelLayout(RGBLayout()), 2)
         connect(m, admitted, rgb_fork.i)
         m.submodules.gray = gray = RGBToGray()
-        connect(m, rgb_fork.o0, gray.i)
+        _sliced(m, "gray", rgb_fork.o0, gray.i)
         m.submodules.gray_fork = gray_fork = Broadcast(PixelLayout(8), 3)
         connect(m, gray.o, gray_fork.i)
         m.submodules.harris = harris = Harris(self.width, self.height)
-        connect(m, gray_fork.o0, harris.i)
+        _sliced(m, "harris", gray_fork.o0, harris.i)
         m.d.comb += [harris.response.ready.eq(1), harris.threshold.eq(self._active["threshold"])]
         m.submodules.store = store = FrameStore(self.width, self.height, 8, self.addr_bits)
-        connect(m, gray_fork.o1, store.i)
+        _sliced(m, "store", gray_fork.o1, store.i)
         m.submodules.matcher = matcher = Matcher(self.width, self.height, self.groups, self.lanes,
                                                  addr_bits=self.addr_bits, squares=self.squares)
         connect(m, harris.features, matcher.features)
@@ -200,10 +201,10 @@ class VisionSensor(wiring.Component):
         connect(m, matcher.mem, sram.b)
         connect(m, sram.bus, wiring.flipped(self.sram))
         m.submodules.colour = colour = ColourPipeline(self.width, self.height)
-        connect(m, rgb_fork.o1, colour.i)
+        _sliced(m, "colour", rgb_fork.o1, colour.i)
         m.d.comb += [colour.thresholds.eq(self._active["classes"]), colour.enable.eq(self._active["enable"])]
         m.submodules.rank = rank = RankTransform(self.width, self.height)
-        connect(m, gray_fork.o2, rank.i)
+        _sliced(m, "rank", gray_fork.o2, rank.i)
         m.d.comb += rank.o.ready.eq(1)
         self._tap(m, bank, {"gray": gray.o, "hsv": colour.seen_hsv, "mask": colour.seen_mask, "rank": rank.o,
                             "harris": harris.response})
@@ -331,3 +332,11 @@ class VisionSensor(wiring.Component):
         m.d.comb += bank.irq_pending_set.eq(Cat(self._irq_matches, self._irq_streaks, error, *self._irq_half))
         m.d.comb += self.irq.eq((bank.irq_pending & bank.irq_enable)[:regs.IRQ_CAUSES].any())
 
+
+def _sliced(m, name, source, sink):
+    """``source`` into ``sink`` through a :class:`heliovision.hdl.skid.SkidBuffer` (``<name>_in``): each
+    core's chain of ready logic ends at its input instead of running through the broadcasts, the
+    gray conversion and the frame gate into the camera's FIFO with every other core's (timing)."""
+    m.submodules[f"{name}_in"] = buf = SkidBuffer(source.payload.shape())
+    connect(m, source, buf.i)
+    connect(m, buf.o, sink)
