@@ -99,7 +99,9 @@ class VisionSensor(wiring.Component):
         m.d.comb += [bank.id.eq(regs.SENSOR_ID), bank.version.eq(regs.VERSION)]
         clear = bank.command[0]
         source, status = self._ingress(m, clear)
-        admitted = self._gate(m, source, bank, status)
+        # The gate decides from the sof on offer whether to take it: from a register, not from the
+        # camera FIFO's block RAM through the reframer, and its ready stops there too.
+        admitted = self._gate(m, _slice(m, "gate", source), bank, status)
         cores = self._cores(m, admitted, bank)
         status.update(cores)
         self._results(m, bank, status)
@@ -177,14 +179,14 @@ class VisionSensor(wiring.Component):
         m.submodules.rgb_fork = rgb_fork = Broadcast(PixelLayout(RGBLayout()), 2)
         connect(m, admitted, rgb_fork.i)
         m.submodules.gray = gray = RGBToGray()
-        _sliced(m, "gray", rgb_fork.o0, gray.i)
+        connect(m, _slice(m, "gray", rgb_fork.o0), gray.i)
         m.submodules.gray_fork = gray_fork = Broadcast(PixelLayout(8), 3)
         connect(m, gray.o, gray_fork.i)
         m.submodules.harris = harris = Harris(self.width, self.height)
-        _sliced(m, "harris", gray_fork.o0, harris.i)
+        connect(m, _slice(m, "harris", gray_fork.o0), harris.i)
         m.d.comb += [harris.response.ready.eq(1), harris.threshold.eq(self._active["threshold"])]
         m.submodules.store = store = FrameStore(self.width, self.height, 8, self.addr_bits)
-        _sliced(m, "store", gray_fork.o1, store.i)
+        connect(m, _slice(m, "store", gray_fork.o1), store.i)
         m.submodules.matcher = matcher = Matcher(self.width, self.height, self.groups, self.lanes,
                                                  addr_bits=self.addr_bits, squares=self.squares)
         connect(m, harris.features, matcher.features)
@@ -201,10 +203,10 @@ class VisionSensor(wiring.Component):
         connect(m, matcher.mem, sram.b)
         connect(m, sram.bus, wiring.flipped(self.sram))
         m.submodules.colour = colour = ColourPipeline(self.width, self.height)
-        _sliced(m, "colour", rgb_fork.o1, colour.i)
+        connect(m, _slice(m, "colour", rgb_fork.o1), colour.i)
         m.d.comb += [colour.thresholds.eq(self._active["classes"]), colour.enable.eq(self._active["enable"])]
         m.submodules.rank = rank = RankTransform(self.width, self.height)
-        _sliced(m, "rank", gray_fork.o2, rank.i)
+        connect(m, _slice(m, "rank", gray_fork.o2), rank.i)
         m.d.comb += rank.o.ready.eq(1)
         self._tap(m, bank, {"gray": gray.o, "hsv": colour.seen_hsv, "mask": colour.seen_mask, "rank": rank.o,
                             "harris": harris.response})
@@ -333,10 +335,10 @@ class VisionSensor(wiring.Component):
         m.d.comb += self.irq.eq((bank.irq_pending & bank.irq_enable)[:regs.IRQ_CAUSES].any())
 
 
-def _sliced(m, name, source, sink):
-    """``source`` into ``sink`` through a :class:`heliovision.hdl.skid.SkidBuffer` (``<name>_in``): each
-    core's chain of ready logic ends at its input instead of running through the broadcasts, the
-    gray conversion and the frame gate into the camera's FIFO with every other core's (timing)."""
+def _slice(m, name, source):
+    """``source`` through a :class:`heliovision.hdl.skid.SkidBuffer` (``<name>_in``), whose output
+    this returns: a chain of ready logic ends there instead of running on into ``source``'s producer
+    with every other consumer's (timing)."""
     m.submodules[f"{name}_in"] = buf = SkidBuffer(source.payload.shape())
     connect(m, source, buf.i)
-    connect(m, buf.o, sink)
+    return buf.o
