@@ -22,7 +22,7 @@ def hover_sequence(photo, pairs, seed=1, blur=2.0, contrast=1.0, width=W, height
     """A :class:`heliovision.sw.scenes.Sequence` of ``pairs + 1`` frames over photograph ``photo``
     (:data:`tb.images.PHOTOS`), its contrast about its mean scaled by ``contrast``. With ``patch``
     the ground's top-left quarter keeps its contrast and the rest is also blurred by 3 px: one
-    textured patch, the frame's top-left quarter, where every feature of a global threshold lies."""
+    textured patch, the frame's top-left quarter, where a global threshold's features gather."""
     rng = np.random.default_rng(seed)
     g = images.photo(photo, 2.0).astype(np.float32)
     dull = np.clip(128 + (g - g.mean()) * contrast, 0, 255)
