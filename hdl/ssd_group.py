@@ -46,16 +46,16 @@ def group_geometry(lanes):
     return -(-NU // lanes), lanes // 4 + 2
 
 
-def _argmin(m, items, name, registered=None):
+def _argmin(m, items, name, register_level=None):
     """Tree minimum of ``(value, valid, index)`` triples; of equal values the earlier item wins.
 
     Every node is a named signal: nested expressions would be emitted again at each use. The nodes of
-    level ``registered`` (0 = the first compares), if given, are registers: the tree takes one cycle
+    level ``register_level`` (0 = the first compares), if given, are registers: the tree takes one cycle
     more and that much less logic per cycle.
     """
     level = 0
     while len(items) > 1:
-        domain = m.d.sync if level == registered else m.d.comb
+        domain = m.d.sync if level == register_level else m.d.comb
         paired = []
         for k, (a, b) in enumerate(zip(items[0::2], items[1::2])):
             at = f"{name}_{level}_{k}"
