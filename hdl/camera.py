@@ -103,12 +103,15 @@ class CameraIngress(wiring.Component):
             with m.If(new_frame):
                 m.d.cam += [started.eq(1), counts["frames"].eq(counts["frames"] + 1)]
 
-        # A frame ends when frame_valid falls; its last line ended by then (held pixel pushed).
+        # A frame ends when frame_valid falls; its last line ended by then (held pixel pushed). The
+        # verdict is registered and counted the cycle after (timing: the line count's compare and the
+        # 32-bit increment in one cycle were the camera clock's longest path in the sensor).
+        bad_frame = Signal()
+        m.d.cam += bad_frame.eq(0)
         with m.If(~self.frame_valid & fv_last & started):
-            m.d.cam += started.eq(0)
-            lines_now = lines + (held_valid & ~pixel)
-            with m.If(lines_now != self.height):
-                m.d.cam += counts["bad_frames"].eq(counts["bad_frames"] + 1)
+            m.d.cam += [started.eq(0), bad_frame.eq(lines + (held_valid & ~pixel) != self.height)]
+        with m.If(bad_frame):
+            m.d.cam += counts["bad_frames"].eq(counts["bad_frames"] + 1)
         return counts
 
     def _system_side(self, m, counts):

@@ -257,8 +257,7 @@ class VisionSensor(wiring.Component):
             m.d.sync += word.eq(word + 1)
             with m.If(word == MATCH_WORDS - 1):
                 m.d.sync += busy.eq(0)
-        m.d.comb += [bank.match_data.eq(mf.r_data), bank.match_data_valid.eq(mf.r_rdy),
-                     mf.r_en.eq(bank.match_data_pop), bank.match_level.eq(mf.level)]
+        match_level = _to_bank(m, bank, "match", mf)
         status["match.lost"] = lost
         # The matches of a pair are complete once `done` was seen and the serialiser is idle.
         done_seen = Signal()
@@ -275,15 +274,14 @@ class VisionSensor(wiring.Component):
         m.d.comb += [streaks.ready.eq(1), sf.w_en.eq(streaks.valid), sf.w_data.eq(streaks.payload.as_value())]
         with m.If(streaks.valid & ~sf.w_rdy):
             m.d.sync += slost.eq(slost + 1)
-        m.d.comb += [bank.streak_data.eq(sf.r_data), bank.streak_data_valid.eq(sf.r_rdy),
-                     sf.r_en.eq(bank.streak_data_pop), bank.streak_level.eq(sf.level)]
+        streak_level = _to_bank(m, bank, "streak", sf)
         status["streak.lost"] = slost
         # Half-full causes, on the rising edge: a processor draining at each pair or frame alone would
         # need a FIFO of a whole pair (2,636 records of the paper: 23,724 words).
         self._irq_half = []
-        for fifo, depth in ((mf, self.match_fifo), (sf, self.streak_fifo)):
+        for level, depth in ((match_level, self.match_fifo), (streak_level, self.streak_fifo)):
             half, was = Signal(), Signal()
-            m.d.comb += half.eq(fifo.level >= depth // 2)
+            m.d.comb += half.eq(level >= depth // 2)
             m.d.sync += was.eq(half)
             self._irq_half.append(half & ~was)
         # A frame's records are complete when the pipeline finished it and then stayed quiet.
@@ -335,6 +333,21 @@ class VisionSensor(wiring.Component):
         m.d.comb += error.eq(Cat(*changed).any())      # an expression: never X under Icarus at time 0
         m.d.comb += bank.irq_pending_set.eq(Cat(self._irq_matches, self._irq_streaks, error, *self._irq_half))
         m.d.comb += self.irq.eq((bank.irq_pending & bank.irq_enable)[:regs.IRQ_CAUSES].any())
+
+
+def _to_bank(m, bank, name, fifo):
+    """``fifo``'s words to the register bank's ``<name>_data`` through a register slice
+    (``<name>_head``), so that the FIFO's block-RAM output does not meet the bank's read multiplexer
+    in one cycle (timing); returns the words held in both, which ``<name>_level`` reads."""
+    m.submodules[f"{name}_head"] = head = SkidBuffer(fifo.width)
+    connect(m, fifo.r_stream, head.i)
+    held, level = Signal(range(3), name=f"{name}_held"), Signal(32, name=f"{name}_level")
+    m.d.sync += held.eq(held + (head.i.valid & head.i.ready) - (head.o.valid & head.o.ready))
+    m.d.comb += [level.eq(fifo.level + held), getattr(bank, f"{name}_level").eq(level),
+                 getattr(bank, f"{name}_data").eq(head.o.payload),
+                 getattr(bank, f"{name}_data_valid").eq(head.o.valid),
+                 head.o.ready.eq(getattr(bank, f"{name}_data_pop"))]
+    return level
 
 
 def _slice(m, name, source):
