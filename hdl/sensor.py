@@ -119,7 +119,7 @@ class VisionSensor(wiring.Component):
         m.submodules.camera = cam = CameraIngress(self.width, self.height)
         m.d.comb += [cam.frame_valid.eq(self.frame_valid), cam.line_valid.eq(self.line_valid),
                      cam.rgb.eq(self.rgb), cam.clear.eq(clear)]
-        connect(m, cam.o, reframe.i)
+        connect(m, _slice(m, "reframe", cam.o), reframe.i)
         # A wrong-size frame or lost pixels: the camera's frame is over, pad it now, in the blanking.
         for k, count in enumerate((cam.lost, cam.bad_frames)):
             last = Signal(32, name=f"reframe_fault_last{k}")
