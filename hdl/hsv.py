@@ -1,4 +1,4 @@
-"""RGB → HSV conversion, 5-stage pipeline, 1 pixel per clock. Spec: ``docs/hsv.md``."""
+"""RGB → HSV conversion, 6-stage pipeline, 1 pixel per clock. Spec: ``docs/hsv.md``."""
 
 from amaranth import Cat, Module, Mux, Signal
 from amaranth.lib import data, wiring
@@ -21,10 +21,10 @@ class RGBToHSV(wiring.Component):
     """Integer HSV as OpenCV's ``COLOR_RGB2HSV_FULL``, without dividers.
 
     Saturation and hue are products with reciprocals read from two 256-entry ROMs
-    (``lib.memory``, synchronous read). Stages: (1) max, min, which channel is the max, ROM reads;
-    (2) difference, hue numerator, the ROM data registered; (3) products; (4) rounding; (5) hue wrap and output
-    register. The whole pipeline stalls when ``o`` is not ready (:class:`heliovision.hdl.pipeline.Pipeline`).
-    Markers pass through unchanged.
+    (``lib.memory``, synchronous read). Stages: (1) max, min, which channel is the max; (2)
+    difference, hue numerator, ROM reads; (3) the ROM data registered; (4) products; (5) rounding;
+    (6) hue wrap and output register. The whole pipeline stalls when ``o`` is not ready
+    (:class:`heliovision.hdl.pipeline.Pipeline`). Markers pass through unchanged.
 
     Attributes
     ----------
@@ -32,7 +32,7 @@ class RGBToHSV(wiring.Component):
     o : Out(pixel_stream(HSVLayout()))
     """
 
-    LATENCY = 5
+    LATENCY = 6
 
     def __init__(self):
         super().__init__({"i": In(pixel_stream(RGBLayout())), "o": Out(pixel_stream(HSVLayout()))})
@@ -55,29 +55,30 @@ def rgb_to_hsv(m, i, o):
     px = i.payload
     r, g, b = px.data.r, px.data.g, px.data.b
 
-    # Stage 1: max and min; ties choose R, then G (as the model's hue_numerator). The ROMs are
-    # addressed from the same combinational max and difference, so that their data is registered into
-    # stage 2 and the multipliers of stage 3 start from flip-flops (block-RAM output is slow).
+    # Stage 1: max and min; ties choose R, then G (as the model's hue_numerator).
     gb_max, gb_min = Mux(g > b, g, b), Mux(g < b, g, b)
     r_max = r >= gb_max
     v, mn = Mux(r_max, r, gb_max), Mux(r <= gb_min, r, gb_min)
-    m.d.comb += [sat_rd.addr.eq(v), hue_rd.addr.eq((v - mn)[:8]), sat_rd.en.eq(p.en), hue_rd.en.eq(p.en)]
     s1 = p.stage(r=r, g=g, b=b, v=v, mn=mn, sel=Mux(r_max, 0, Mux(g >= b, 1, 2)), sof=px.sof, eol=px.eol)
 
-    # Stage 2: difference and sextant numerator (signed, -255..1275), and the reciprocals of v and of
-    # the difference.
+    # Stage 2: difference and sextant numerator (signed, -255..1275); the ROMs are addressed from the
+    # registered max and difference (their address does not follow the compares of stage 1 in one
+    # cycle), and their data is registered in stage 3, so that the multipliers of stage 4 start from
+    # flip-flops (block-RAM output is slow).
     d = Signal(8)
     m.d.comb += d.eq(s1.v - s1.mn)
+    m.d.comb += [sat_rd.addr.eq(s1.v), hue_rd.addr.eq(d), sat_rd.en.eq(p.en), hue_rd.en.eq(p.en)]
     hn = Mux(s1.sel == 0, s1.g - s1.b, Mux(s1.sel == 1, s1.b - s1.r + 2 * d, s1.r - s1.g + 4 * d))
-    s2 = p.stage(d=d, hn=hn, v=s1.v, sat=sat_rd.data, hue=hue_rd.data, sof=s1.sof, eol=s1.eol)
+    s2 = p.stage(d=d, hn=hn, v=s1.v, sof=s1.sof, eol=s1.eol)
+    s2b = p.stage(d=s2.d, hn=s2.hn, v=s2.v, sat=sat_rd.data, hue=hue_rd.data, sof=s2.sof, eol=s2.eol)
 
-    # Stage 3: the two products (one DSP multiply each).
-    s3 = p.stage(sp=s2.d * s2.sat, hp=s2.hn * s2.hue, v=s2.v, sof=s2.sof, eol=s2.eol)
+    # Stage 4: the two products (one DSP multiply each).
+    s3 = p.stage(sp=s2b.d * s2b.sat, hp=s2b.hn * s2b.hue, v=s2b.v, sof=s2b.sof, eol=s2b.eol)
 
-    # Stage 4: round to nearest, ties up (the arithmetic shift floors).
+    # Stage 5: round to nearest, ties up (the arithmetic shift floors).
     half = 1 << (SHIFT - 1)
     s4 = p.stage(s=(s3.sp + half) >> SHIFT, h=(s3.hp + half) >> SHIFT, v=s3.v, sof=s3.sof, eol=s3.eol)
 
-    # Stage 5: hue modulo 256 (its low byte) wraps the negative hues of magenta-red through 0.
+    # Stage 6: hue modulo 256 (its low byte) wraps the negative hues of magenta-red through 0.
     p.output(data=Cat(s4.h[:8], s4.s[:8], s4.v), sof=s4.sof, eol=s4.eol)
     assert p.latency == RGBToHSV.LATENCY
