@@ -122,13 +122,14 @@ class FrameStore(wiring.Component):
         final = (x == W - 1) & (row_y == H - 1)
         final_pending = Signal()                     # the frame's last write is in the request register
         number = Signal(16)                          # number of the frame being written
+        before = Signal(16)                          # number − 1 (wrapping), kept with it (timing)
         m.d.comb += self.frame.eq(number)
         complete = req.valid & req.ready & final_pending
         with m.If(req.ready):
             m.d.sync += [req.valid.eq(0), final_pending.eq(0)]
         # A frame starts with every sof at the start, also one dropped for its eol (it ends at once).
         with m.If(start & ((take & i.payload.sof) | (f.eol_bad & i.payload.sof))):
-            m.d.sync += [number.eq(self.frames), self.frames.eq(self.frames + 1)]
+            m.d.sync += [number.eq(self.frames), before.eq(self.frames - 1), self.frames.eq(self.frames + 1)]
         with m.If(take):
             m.d.sync += x.eq(x + 1)
             with m.If(start):
@@ -174,7 +175,7 @@ class FrameStore(wiring.Component):
         with m.If(complete):
             m.d.sync += [self.stored.eq(self.stored + 1), last_slot.eq(cur), last_frame.eq(number),
                          last_valid.eq(1)]
-            with m.If(last_valid & (last_frame == (number - 1)[:16])):    # frame numbers wrap
+            with m.If(last_valid & (last_frame == before)):    # frame numbers wrap
                 # The newest pair becomes pending; one still pending is lost to it.
                 m.d.sync += [pend_t.eq(last_slot), pend_s.eq(cur), pend_tf.eq(last_frame),
                              pend_sf.eq(number), pend_valid.eq(1)]
