@@ -16,6 +16,7 @@ from heliovision.hdl.limits import MAX_HEIGHT, MAX_WIDTH
 from heliovision.hdl.model import harris as spec
 from heliovision.hdl.pipeline import Pipeline, registered
 from heliovision.hdl.pixel import check_geometry, pixel_stream
+from heliovision.hdl.skid import SkidBuffer
 from heliovision.hdl.window import WindowGenerator, WindowLayout
 
 #: Width of ``frame_features``: it holds the pixel count of the largest frame (1024 × 512 = 2^19, so
@@ -256,13 +257,17 @@ class Harris(wiring.Component):
         m.submodules.products = prod = HarrisProducts(W, H)
         m.submodules.sum_window = sw = WindowGenerator(3, ProductLayout(), W, H)
         m.submodules.strength = resp = HarrisResponse(W, H)
+        # The stall runs back from the FIFO through every stage's ready: the slice halves that chain
+        # (timing; one cycle of latency).
+        m.submodules.nms_in = nms_in = SkidBuffer(resp.o.payload.shape())
         m.submodules.nms_window = nw = WindowGenerator(3, spec.STRENGTH_BITS, W, H)
         m.submodules.suppress = sup = HarrisSuppress(W, H, self.nms, self.fifo_depth)
         wiring.connect(m, wiring.flipped(self.i), gw.i)
         connect(m, gw.o, prod.i)
         connect(m, prod.o, sw.i)
         connect(m, sw.o, resp.i)
-        connect(m, resp.o, nw.i)
+        connect(m, resp.o, nms_in.i)
+        connect(m, nms_in.o, nw.i)
         connect(m, nw.o, sup.i)
         connect(m, sup.response, wiring.flipped(self.response))
         connect(m, sup.features, wiring.flipped(self.features))
