@@ -255,16 +255,18 @@ class Harris(wiring.Component):
         W, H = self.width, self.height
         m.submodules.grad_window = gw = WindowGenerator(3, 8, W, H)
         m.submodules.products = prod = HarrisProducts(W, H)
+        # The stall runs back from the FIFO through every stage's ready: slices before the two last
+        # windows cut that chain in three (timing; one cycle of latency each).
+        m.submodules.sum_in = sum_in = SkidBuffer(prod.o.payload.shape())
         m.submodules.sum_window = sw = WindowGenerator(3, ProductLayout(), W, H)
         m.submodules.strength = resp = HarrisResponse(W, H)
-        # The stall runs back from the FIFO through every stage's ready: the slice halves that chain
-        # (timing; one cycle of latency).
         m.submodules.nms_in = nms_in = SkidBuffer(resp.o.payload.shape())
         m.submodules.nms_window = nw = WindowGenerator(3, spec.STRENGTH_BITS, W, H)
         m.submodules.suppress = sup = HarrisSuppress(W, H, self.nms, self.fifo_depth)
         wiring.connect(m, wiring.flipped(self.i), gw.i)
         connect(m, gw.o, prod.i)
-        connect(m, prod.o, sw.i)
+        connect(m, prod.o, sum_in.i)
+        connect(m, sum_in.o, sw.i)
         connect(m, sw.o, resp.i)
         connect(m, resp.o, nms_in.i)
         connect(m, nms_in.o, nw.i)

@@ -88,7 +88,8 @@ class SSDGroup(wiring.Component):
     squares : str
         How the ``8 · lanes`` squared differences per cycle are formed: ``"table"``, read from
         block-RAM tables of the 511 squares of a difference, two per table (its two ports); or
-        ``"multiplier"``, one multiplier (DSP48) each. Same values, same latency.
+        ``"multiplier"``, one multiplier (DSP48) each, registered on both sides (2 cycles more per
+        feature). Same values.
 
     Attributes
     ----------
@@ -189,8 +190,8 @@ class SSDGroup(wiring.Component):
                 a, b = seg.word_select(ln + c, 8), row.word_select(c, 8)
                 with m.If(s1[0]):
                     m.d.sync += ad[ln][c].eq(a - b)
-        self._squares(m, [d for lane in ad for d in lane], [q for lane in sq for q in lane], s1b[0])
-        s2 = [delayed(f"s2_{n}", val) for n, val in zip(("valid", "v", "g", "r"), s1b)]
+        sq_stage, sq_valids = self._squares(m, [d for lane in ad for d in lane], [q for lane in sq for q in lane], s1b)
+        s2 = [delayed(f"s2_{n}", val) for n, val in zip(("valid", "v", "g", "r"), sq_stage)]
         # Stage 2: the squares are registered once more (a block RAM's or a multiplier's output and
         # an adder tree do not fit one cycle); stage 2b: one template row's contribution per lane.
         sq2 = [[Signal(16, name=f"sq2_{ln}_{c}") for c in range(T)] for ln in range(L)]
@@ -228,6 +229,8 @@ class SSDGroup(wiring.Component):
             m.d.sync += [best.eq(lmin), bu.eq((g5 << lane_shift) | lidx), bv.eq(v5)]
         # The last SSDs have left stage 5 when every stage is idle.
         drained = ~issuing & ~s0[0] & ~s1[0] & ~s1b[0] & ~s2[0] & ~s2b[0] & ~s3_valid & ~done4 & ~done5
+        for valid in sq_valids:
+            drained &= ~valid
         return SimpleNamespace(v=v, g=g, r=r, issuing=issuing, best=best, bu=bu, bv=bv, drained=drained)
 
     def _pass2(self, m, mem, p1):
@@ -333,12 +336,28 @@ class SSDGroup(wiring.Component):
         # does not evaluate those at time 0, and they stay X until an input of theirs changes.
         m.d.comb += [self.busy.eq(~fsm.ongoing("IDLE")), self.loading.eq(fsm.ongoing("LOAD"))]
 
-    def _squares(self, m, diffs, squares, en):
-        """Register ``squares[k] = diffs[k]²`` in the cycle ``en`` is high, else hold them."""
+    def _squares(self, m, diffs, squares, stage):
+        """Register ``squares[k] = diffs[k]²`` from the ``diffs`` of pipeline stage ``stage`` (its
+        ``(valid, v, g, r)``); returns the stage whose cycle the squares are registered in and the valid
+        flags of the stages added here.
+
+        A table's read is that register: the squares are registered as ``stage`` ends. A multiplier
+        (a DSP site, away from the group's logic) gets a register on each side, so that neither route
+        shares a cycle with the multiplication: two stages more (timing).
+        """
         if self.squares == "multiplier":
-            with m.If(en):
-                m.d.sync += [sq.eq(d * d) for d, sq in zip(diffs, squares)]
-            return
+            near = [Signal.like(d, name=f"mul_in_{k}") for k, d in enumerate(diffs)]
+            product = [Signal.like(sq, name=f"mul_out_{k}") for k, sq in enumerate(squares)]
+            sc = [registered(m, f"s1c_{n}", val) for n, val in zip(("valid", "v", "g", "r"), stage)]
+            sd = [registered(m, f"s1d_{n}", val) for n, val in zip(("valid", "v", "g", "r"), sc)]
+            with m.If(stage[0]):
+                m.d.sync += [dst.eq(d) for dst, d in zip(near, diffs)]
+            with m.If(sc[0]):
+                m.d.sync += [p.eq(d * d) for p, d in zip(product, near)]
+            with m.If(sd[0]):
+                m.d.sync += [sq.eq(p) for sq, p in zip(squares, product)]
+            return sd, [sc[0], sd[0]]
+        en = stage[0]
         # The table is addressed by the difference's 9 bits (two's complement): 511 squares, 8 kbit.
         # A block RAM has two read ports, so one table serves two differences; "block" keeps
         # synthesis from building the table out of LUTs.
@@ -349,3 +368,4 @@ class SSDGroup(wiring.Component):
             for d, sq in zip(diffs[k:k + 2], squares[k:k + 2]):
                 port = table.read_port()
                 m.d.comb += [port.addr.eq(d.as_unsigned()), port.en.eq(en), sq.eq(port.data)]
+        return stage, []
