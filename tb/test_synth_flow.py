@@ -5,6 +5,7 @@ of Yosys's and nextpnr's reports in the layout of the pinned versions, the error
 or missing tool, and the command lines' answers to bad input.
 """
 
+import gc
 import json
 import pathlib
 import re
@@ -129,6 +130,22 @@ def test_unknown_core_and_bad_seeds(capsys):
     err = capsys.readouterr().err
     assert "pnr: unknown core(s) no_such_core" in err and "synth: unknown core(s) no_such_core" in err
     assert "seeds must be integers" in err and "Traceback" not in err
+
+
+@pytest.mark.filterwarnings("ignore::amaranth.hdl.UnusedElaboratable")      # built, never elaborated
+def test_default_pnr_targets_leave_out_the_unroutable_sensor(monkeypatch, capsys):
+    """The ECP5's sensor squares with multipliers; the default one is run only when named."""
+    known = pnr.targets()
+    assert known["sensor_multiplier"]().squares == "multiplier" and known["sensor"]().squares == "table"
+
+    def missing(name):
+        raise synth.FlowError(f"{name} not found")
+    monkeypatch.setattr(pnr, "find_tool", missing)
+    assert pnr.main([]) == 1
+    assert "sensor: not run unless named in CORES" in capsys.readouterr().out
+    assert pnr.main(["sensor"]) == 1
+    assert "not run unless named" not in capsys.readouterr().out
+    gc.collect()                # the never-elaborated cores' warnings now, under this test's filter
 
 
 def test_seeds():
