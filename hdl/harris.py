@@ -195,11 +195,11 @@ class HarrisSuppress(wiring.Component):
                 m.d.sync += self.overflow.eq(self.overflow + 1)
         with m.If(step & s1.eof):
             m.d.sync += [self.frame_features.eq(count), count.eq(0)]
-        m.d.comb += [
-            self.features.valid.eq(fifo.r_rdy),
-            self.features.payload.eq(fifo.r_data),
-            fifo.r_en.eq(self.features.ready),
-        ]
+        # The FIFO's block-RAM output is registered before it leaves the detector (timing: in the
+        # sensor its consumer is far from it), and the consumer's ready ends at that register.
+        m.submodules.features_out = out = SkidBuffer(FeatureRecord())
+        connect(m, fifo.r_stream, out.i)
+        connect(m, out.o, wiring.flipped(self.features))
         return m
 
 
