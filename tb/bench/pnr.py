@@ -1,5 +1,6 @@
-"""The open place-and-route flow (``tb/pnr.py``, ``make pnr``): per core, the best fmax over the seeds on
-an ECP5-85F speed 6 out of context, and the cells it uses.
+"""The open place-and-route flow (``tb/pnr.py``, ``make pnr``): per core of ``make pnr``'s default list
+(the ECP5's sensor is ``sensor_multiplier``), the best fmax over the seeds on an ECP5-85F speed 6 out
+of context, and the cells it uses.
 
 The group runs the flow for every core whose stored result in ``build/pnr/results.json`` was made from
 other inputs (Verilog, constraints, seeds, tool versions) and reads the others, so ``make pnr`` and
@@ -7,11 +8,10 @@ other inputs (Verilog, constraints, seeds, tool versions) and reads the others, 
 generation.
 """
 
-from heliovision.hdl.cores import CORES
 from tb import pnr
 
 FIGURES = {}
-for _name in CORES:
+for _name in pnr.default_targets():
     FIGURES[f"pnr.{_name}.fmax_mhz"] = f"{_name}: fmax after routing, best seed, slowest clock (MHz; target 100)"
     FIGURES[f"pnr.{_name}.lut4"] = "  LUT4 (Yosys synth_ecp5)"
     FIGURES[f"pnr.{_name}.ff"] = "  flip-flops"
@@ -26,7 +26,7 @@ def run():
     path = pnr.OUT / "results.json"
     results = json.loads(path.read_text()) if path.exists() else {}
     out, below = {}, 0
-    for name, factory in CORES.items():
+    for name, factory in pnr.default_targets().items():
         r = pnr.place_and_route(name, factory(), pnr.env_seeds(), previous=results.get(name), log=lambda line: None)
         results[name] = {k: v for k, v in r.items() if k != "cached"}
         path.parent.mkdir(parents=True, exist_ok=True)
