@@ -189,9 +189,7 @@ class VisionSensor(wiring.Component):
         connect(m, _slice(m, "store", gray_fork.o1), store.i)
         m.submodules.matcher = matcher = Matcher(self.width, self.height, self.groups, self.lanes,
                                                  addr_bits=self.addr_bits, squares=self.squares)
-        # Harris's feature FIFO gives its words straight from a block RAM, which the matcher's
-        # buffer decides on (an eof record only counts): a register between them (timing).
-        connect(m, harris.features, matcher.features)
+        connect(m, harris.features, matcher.features)     # registered at Harris's FIFO (timing)
         connect(m, store.pair, matcher.pair)
         # The matcher samples the offset as it takes a pair, not at the frame gate: a processor that
         # writes it after the MATCHES of pair (k-2, k-1), while frame k is stored, guides pair (k-1, k).

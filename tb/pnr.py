@@ -45,8 +45,8 @@ def targets():
     """Name → factory of every core ``make pnr`` knows: those of ``heliovision.hdl.cores``, and
     ``sensor_multiplier``, the sensor for this device: its correlator squares with multipliers (the
     ECP5-85F has 156 of them and 208 block RAMs; the FX60 128 DSP48s and 232 block RAMs, where the
-    default sensor reads its squares from block-RAM tables). The values and the rest of the RTL are
-    the same."""
+    default sensor reads its squares from block-RAM tables). The values are the same; the rest of
+    the RTL is."""
     from heliovision.hdl.cores import CORES
     from heliovision.hdl.sensor import VisionSensor
 
