@@ -339,9 +339,8 @@ def _to_bank(m, bank, name, fifo):
     in one cycle (timing); returns the words held in both, which ``<name>_level`` reads."""
     m.submodules[f"{name}_head"] = head = SkidBuffer(fifo.width)
     connect(m, fifo.r_stream, head.i)
-    held, level = Signal(range(3), name=f"{name}_held"), Signal(32, name=f"{name}_level")
-    m.d.sync += held.eq(held + (head.i.valid & head.i.ready) - (head.o.valid & head.o.ready))
-    m.d.comb += [level.eq(fifo.level + held), getattr(bank, f"{name}_level").eq(level),
+    level = Signal(32, name=f"{name}_level")
+    m.d.comb += [level.eq(fifo.level + head.held), getattr(bank, f"{name}_level").eq(level),
                  getattr(bank, f"{name}_data").eq(head.o.payload),
                  getattr(bank, f"{name}_data_valid").eq(head.o.valid),
                  head.o.ready.eq(getattr(bank, f"{name}_data_pop"))]

@@ -26,17 +26,20 @@ class SkidBuffer(wiring.Component):
     ----------
     i : In(stream.Signature(shape))
     o : Out(stream.Signature(shape))
+    held : Out(range(3))
+        Words taken from ``i`` and not yet passed on from ``o`` (0, 1 or 2).
     """
 
     def __init__(self, shape):
-        super().__init__({"i": In(stream.Signature(shape)), "o": Out(stream.Signature(shape))})
+        super().__init__({"i": In(stream.Signature(shape)), "o": Out(stream.Signature(shape)),
+                          "held": Out(range(3))})
 
     def elaborate(self, platform):
         m = Module()
         i, o = self.i, self.o
         skid = Signal.like(i.payload, name="skid")
         skid_valid = Signal()
-        m.d.comb += i.ready.eq(~skid_valid)
+        m.d.comb += [i.ready.eq(~skid_valid), self.held.eq(o.valid + skid_valid)]
         with m.If(~o.valid | o.ready):                 # the output register may load
             with m.If(skid_valid):
                 m.d.sync += [o.payload.eq(skid), o.valid.eq(1), skid_valid.eq(0)]

@@ -1,5 +1,6 @@
 """The stream register slice (heliovision.hdl.skid), in Amaranth's simulator: order, the stream rule,
-one word per clock, and no combinational path from ``o.ready`` to ``i.ready``."""
+one word per clock, its count of the words it holds, and no combinational path from ``o.ready`` to
+``i.ready``."""
 
 import numpy as np
 import pytest
@@ -17,7 +18,7 @@ def _run(p_valid, p_ready, words=300, seed=0):
     got, cycles = [], [0]
 
     async def bench(ctx):
-        k, offered, held = 0, False, None
+        k, offered, held, inside = 0, False, None, 0
         while len(got) < words:
             if not offered and k < words and rng.random() < p_valid:
                 ctx.set(dut.i.payload, sent[k])
@@ -31,6 +32,8 @@ def _run(p_valid, p_ready, words=300, seed=0):
             if held is not None:                    # offered and not taken last cycle: must stay
                 assert valid and payload == held, "o withdrew or changed a word before its transfer"
             i_done = offered and ctx.get(dut.i.ready)
+            assert ctx.get(dut.held) == inside, "held is not the words taken and not passed on"
+            inside += int(i_done) - int(valid and ready)
             await ctx.tick()
             cycles[0] += 1
             if valid and ready:
