@@ -70,15 +70,17 @@ def rgb_to_hsv(m, i, o):
     m.d.comb += [sat_rd.addr.eq(s1.v), hue_rd.addr.eq(d), sat_rd.en.eq(p.en), hue_rd.en.eq(p.en)]
     hn = Mux(s1.sel == 0, s1.g - s1.b, Mux(s1.sel == 1, s1.b - s1.r + 2 * d, s1.r - s1.g + 4 * d))
     s2 = p.stage(d=d, hn=hn, v=s1.v, sof=s1.sof, eol=s1.eol)
-    s2b = p.stage(d=s2.d, hn=s2.hn, v=s2.v, sat=sat_rd.data, hue=hue_rd.data, sof=s2.sof, eol=s2.eol)
+
+    # Stage 3: the ROM data registered.
+    s3 = p.stage(d=s2.d, hn=s2.hn, v=s2.v, sat=sat_rd.data, hue=hue_rd.data, sof=s2.sof, eol=s2.eol)
 
     # Stage 4: the two products (one DSP multiply each).
-    s3 = p.stage(sp=s2b.d * s2b.sat, hp=s2b.hn * s2b.hue, v=s2b.v, sof=s2b.sof, eol=s2b.eol)
+    s4 = p.stage(sp=s3.d * s3.sat, hp=s3.hn * s3.hue, v=s3.v, sof=s3.sof, eol=s3.eol)
 
     # Stage 5: round to nearest, ties up (the arithmetic shift floors).
     half = 1 << (SHIFT - 1)
-    s4 = p.stage(s=(s3.sp + half) >> SHIFT, h=(s3.hp + half) >> SHIFT, v=s3.v, sof=s3.sof, eol=s3.eol)
+    s5 = p.stage(s=(s4.sp + half) >> SHIFT, h=(s4.hp + half) >> SHIFT, v=s4.v, sof=s4.sof, eol=s4.eol)
 
     # Stage 6: hue modulo 256 (its low byte) wraps the negative hues of magenta-red through 0.
-    p.output(data=Cat(s4.h[:8], s4.s[:8], s4.v), sof=s4.sof, eol=s4.eol)
+    p.output(data=Cat(s5.h[:8], s5.s[:8], s5.v), sof=s5.sof, eol=s5.eol)
     assert p.latency == RGBToHSV.LATENCY
