@@ -12,6 +12,7 @@ from amaranth.lib import data, stream, wiring
 from amaranth.lib.memory import Memory
 from amaranth.lib.wiring import In, Out
 
+from heliovision.hdl.ecp5_square import ECP5Square
 from heliovision.hdl.model.matcher import NEIGHBOURS, NU, NV, SH, SSD_BITS, SSD_NONE, SW, T_OFF, T
 from heliovision.hdl.pipeline import registered
 
@@ -36,7 +37,7 @@ class MatchLayout(data.StructLayout):
 
 
 #: ways of forming a squared difference (``SSDGroup(squares=…)``)
-SQUARES = ("table", "multiplier")
+SQUARES = ("table", "multiplier", "ecp5_dsp")
 
 
 def group_geometry(lanes):
@@ -89,7 +90,8 @@ class SSDGroup(wiring.Component):
         How the ``8 · lanes`` squared differences per cycle are formed: ``"table"``, read from
         block-RAM tables of the 511 squares of a difference, two per table (its two ports); or
         ``"multiplier"``, one multiplier (DSP48) each, registered on both sides (2 cycles more per
-        feature). Same values.
+        feature); or ``"ecp5_dsp"``, the same cycles with the three registers inside an ECP5
+        ``MULT18X18D`` (``hdl/ecp5_square.py``; for the ECP5 flow). Same values.
 
     Attributes
     ----------
@@ -345,11 +347,16 @@ class SSDGroup(wiring.Component):
         (a DSP site, away from the group's logic) gets a register on each side, so that neither route
         shares a cycle with the multiplication: two stages more (timing).
         """
-        if self.squares == "multiplier":
-            near = [Signal.like(d, name=f"mul_in_{k}") for k, d in enumerate(diffs)]
-            product = [Signal.like(sq, name=f"mul_out_{k}") for k, sq in enumerate(squares)]
+        if self.squares in ("multiplier", "ecp5_dsp"):
             sc = [registered(m, f"s1c_{n}", val) for n, val in zip(("valid", "v", "g", "r"), stage)]
             sd = [registered(m, f"s1d_{n}", val) for n, val in zip(("valid", "v", "g", "r"), sc)]
+            if self.squares == "ecp5_dsp":            # the same three registers, inside the block
+                for k, (d, sq) in enumerate(zip(diffs, squares)):
+                    m.submodules[f"square_{k}"] = block = ECP5Square()
+                    m.d.comb += [block.d.eq(d), block.en.eq(Cat(stage[0], sc[0], sd[0])), sq.eq(block.square)]
+                return sd, [sc[0], sd[0]]
+            near = [Signal.like(d, name=f"mul_in_{k}") for k, d in enumerate(diffs)]
+            product = [Signal.like(sq, name=f"mul_out_{k}") for k, sq in enumerate(squares)]
             with m.If(stage[0]):
                 m.d.sync += [dst.eq(d) for dst, d in zip(near, diffs)]
             with m.If(sc[0]):

@@ -10,7 +10,7 @@ import re
 import subprocess
 import sys
 
-from heliovision.hdl.sim import simulators
+from heliovision.hdl.sim import MULT18X18D, simulators
 
 #: Warning classes produced by Amaranth's code generation, with the reason they are harmless.
 WAIVED = {
@@ -40,6 +40,8 @@ def lint(path, binary, env):
     bodies = dict(re.findall(r"^module\s+\\?(\S+)\s*\(.*?\);(.*?)^endmodule", text, re.M | re.S))
     source = text.splitlines()
     cmd = [binary, "--lint-only", "-Wall", str(path)]
+    if re.search(r"^\s*MULT18X18D\b", text, re.M):     # an ECP5 multiplier block: its model, as a library
+        cmd += ["-v", str(MULT18X18D)]
     out = subprocess.run(cmd, capture_output=True, text=True, env=env).stderr
     problems = []
     lines = out.splitlines()

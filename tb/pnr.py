@@ -37,20 +37,20 @@ ECP5_85F = {"lut4": 83640, "ff": 83640, "dp16kd": 208, "mult18x18d": 156}
 #: Targets ``make pnr`` knows but runs only when named (``CORES=...``), and why.
 NOT_BY_DEFAULT = {
     "sensor": "its router does not finish on the ECP5-85F (the correlator's square tables: 138 of the "
-              "208 block RAMs); the ECP5's sensor is sensor_multiplier",
+              "208 block RAMs); the ECP5's sensor is sensor_ecp5",
 }
 
 
 def targets():
     """Name → factory of every core ``make pnr`` knows: those of ``heliovision.hdl.cores``, and
-    ``sensor_multiplier``, the sensor for this device: its correlator squares with multipliers (the
-    ECP5-85F has 156 of them and 208 block RAMs; the FX60 128 DSP48s and 232 block RAMs, where the
-    default sensor reads its squares from block-RAM tables). The values are the same; the rest of
-    the RTL is."""
+    ``sensor_ecp5``, the sensor for this device: its correlator squares in ECP5 multiplier blocks with
+    their own registers (``hdl/ecp5_square.py``; the ECP5-85F has 156 multipliers and 208 block RAMs,
+    the FX60 128 DSP48s and 232 block RAMs, where the default sensor reads its squares from
+    block-RAM tables). The values are the same; the rest of the RTL is."""
     from heliovision.hdl.cores import CORES
     from heliovision.hdl.sensor import VisionSensor
 
-    return {**CORES, "sensor_multiplier": lambda: VisionSensor(width=640, height=480, squares="multiplier")}
+    return {**CORES, "sensor_ecp5": lambda: VisionSensor(width=640, height=480, squares="ecp5_dsp")}
 
 
 def default_targets():

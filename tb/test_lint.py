@@ -42,6 +42,16 @@ def test_lint_fails_an_ignored_input(tmp_path):
     assert len(problems) == 1 and "UNUSEDSIGNAL" in problems[0] and "'b'" in problems[0]
 
 
+def test_lint_passes_a_core_with_ecp5_multiplier_blocks(tmp_path):
+    """An instantiated MULT18X18D is linted against its model (``hdl/sim/mult18x18d.v``)."""
+    from heliovision.hdl.ssd_group import SSDGroup
+
+    path = tmp_path / "ssd_group_ecp5.v"
+    path.write_text(to_verilog(SSDGroup(squares="ecp5_dsp"), "ssd_group_ecp5"))
+    sim = simulators.verilator()
+    assert lint.lint(path, sim.binary, {**os.environ, **sim.env}) == []
+
+
 def test_verilog_is_reproducible():
     from heliovision.hdl.cores import CORES
 

@@ -14,7 +14,7 @@ import pytest
 
 from heliovision.hdl.model import harris, matcher
 from heliovision.hdl.model.pixel import frame_to_transfers
-from heliovision.hdl.sim import ZBT_SRAM, capture
+from heliovision.hdl.sim import MULT18X18D, ZBT_SRAM, capture
 from tb import images, runner
 from tb.scoreboard import compare_records, compare_values
 
@@ -185,8 +185,9 @@ run_matcher = cocotb.test()(_run)
 def _sim(sim, size, groups=1, lanes=4, buffer_depth=8192, squares="table", **cfg):
     params = {"width": size[0], "height": size[1], "groups": groups, "lanes": lanes,
               "buffer_depth": buffer_depth, "squares": squares}
+    blocks = [MULT18X18D] if "ecp5_dsp" in ([squares] if isinstance(squares, str) else squares) else []
     runner.run(sim, "matcher_system", "heliovision.hdl.sim.harness:MatcherSystem", params, "tb.test_matcher_rtl",
-               env={"size": size, "buffer_depth": buffer_depth, **cfg}, extra_sources=[ZBT_SRAM])
+               env={"size": size, "buffer_depth": buffer_depth, **cfg}, extra_sources=[ZBT_SRAM, *blocks])
 
 
 # Four cocotb configurations (each a Verilator build of up to two minutes): 70 × 40 frames, whose
@@ -197,18 +198,19 @@ THRESHOLD_100K = int(harris.strength_code(100 << 10))
 
 
 @pytest.mark.parametrize("lanes,groups,depth,squares,pattern,latency,offsets", [
-    (4, 1, 8192, "multiplier", "random", 4, None), (8, 2, 16, "table", "bursty", 2, None),
+    (4, 2, 8192, ["multiplier", "ecp5_dsp"], "random", 4, None), (8, 2, 16, "table", "bursty", 2, None),
     (16, 2, 8192, "table", "none", 1, None),
     # Two minutes under Icarus (make sim), seconds under Verilator (make test).
     pytest.param(16, 2, 8192, "table", "random", 3, [[20, -14], [-1024, 511], [6, -3]],
                  marks=pytest.mark.slow_on_icarus)],
-    ids=["4-1-8192-multiplier-random-4", "8-2-16-table-bursty-2", "16-2-8192-table-none-1",
+    ids=["4-2-8192-multiplier+ecp5_dsp-random-4", "8-2-16-table-bursty-2", "16-2-8192-table-none-1",
          "16-2-8192-table-random-3-offsets"])
 def test_rtl_textured_pairs(sim, lanes, groups, depth, squares, pattern, latency, offsets):
-    """Three frames moving by (3, −2): both pairs, every group organisation and both ways of
-    squaring, back-pressure, each SRAM latency; with ``offsets``, four frames moving by (−6, 8) and
-    a search offset per pair (in 70 × 40 frames most areas clamp to a border: the extremes clamp
-    all of them), changed between pairs and disturbed while a pair is matched. Of its 23 matches,
+    """Three frames moving by (3, −2): both pairs, every group organisation and every way of
+    squaring (a group of multipliers beside one of ECP5 multiplier blocks), back-pressure, each SRAM
+    latency; with ``offsets``, four frames moving by (−6, 8) and a search offset per pair (in
+    70 × 40 frames most areas clamp to a border: the extremes clamp all of them), changed between
+    pairs and disturbed while a pair is matched. Of its 23 matches,
     6 differ from those without dy, 2 from those without dx, and 1 (the first feature of the
     second pair, buffered before that pair was taken) from the previous pair's offset."""
     extra = {"offsets": offsets, "frames": 4, "shift": [-6, 8], "min_features": 20} if offsets else {"frames": 3}

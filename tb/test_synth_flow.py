@@ -136,7 +136,7 @@ def test_unknown_core_and_bad_seeds(capsys):
 def test_default_pnr_targets_leave_out_the_unroutable_sensor(monkeypatch, capsys):
     """The ECP5's sensor squares with multipliers; the default one is run only when named."""
     known = pnr.targets()
-    assert known["sensor_multiplier"]().squares == "multiplier" and known["sensor"]().squares == "table"
+    assert known["sensor_ecp5"]().squares == "ecp5_dsp" and known["sensor"]().squares == "table"
 
     def missing(name):
         raise synth.FlowError(f"{name} not found")
