@@ -31,7 +31,11 @@ class _EventLayout(data.StructLayout):
 
 
 def _popcount(value):
-    return sum(value[k] for k in range(len(value)))
+    """The number of set bits, summed as a balanced tree (a chain of adders is as deep as it is wide)."""
+    terms = [value[k] for k in range(len(value))]
+    while len(terms) > 1:
+        terms = [a + b for a, b in zip(terms[0::2], terms[1::2])] + terms[len(terms) & ~1:]
+    return terms[0]
 
 
 class StreakFinder(wiring.Component):
@@ -121,7 +125,9 @@ def find_streaks(m, i, o, status, width, height, depth):
     good = wire("good", take & ~bad_eol)
     last_px = wire("last_px", good & (Mux(start, 0, k) == W * H - 1))
 
-    pm = wire("pm", Mux(col == 0, 0, prev))                 # no run continues into column 0
+    # No run continues into column 0: prev is cleared by a line's last pixel and by a bad eol, so
+    # only a sof (which may cut a frame short) must clear it here; no compare of the column (timing).
+    pm = wire("pm", Mux(start, 0, prev))
     ended_prev = wire("ended_prev", pm & ~mask)
     ended_here = wire("ended_here", Mux(px.eol, mask, 0))
     ends = wire("ends", Cat(ended_prev, ended_here))
