@@ -10,6 +10,7 @@ import operator
 from amaranth import Cat, Const, Module, Mux, Signal, signed
 from amaranth.lib import data, stream, wiring
 from amaranth.lib.fifo import SyncFIFOBuffered
+from amaranth.lib.memory import Memory
 from amaranth.lib.wiring import In, Out, connect
 
 from heliovision.hdl.limits import MAX_HEIGHT, MAX_WIDTH
@@ -134,19 +135,29 @@ def strength_code(m, r):
     return code
 
 
-class HarrisSuppress(wiring.Component):
-    """Threshold and 3×3 non-maximum suppression; emits the response image and the feature words."""
+def histogram_layout():
+    """The candidate histogram port: ``HIST_BINS`` counts of ``HIST_BITS`` (``docs/harris.md``)."""
+    return data.ArrayLayout(spec.HIST_BITS, spec.HIST_BINS)
 
-    def __init__(self, width, height, nms=True, fifo_depth=4096):
+
+class HarrisSuppress(wiring.Component):
+    """Threshold and 3×3 non-maximum suppression; emits the response image and the feature words,
+    and with ``histogram`` counts the frame's candidates by strength bin."""
+
+    def __init__(self, width, height, nms=True, fifo_depth=4096, histogram=True):
         self.width, self.height, self.nms, self.fifo_depth = width, height, nms, fifo_depth
-        super().__init__({
+        self.histogram = histogram
+        members = {
             "i": In(stream.Signature(WindowLayout(spec.STRENGTH_BITS, 3, width, height))),
             "response": Out(pixel_stream(spec.STRENGTH_BITS)),
             "features": Out(stream.Signature(FeatureRecord())),
             "threshold": In(spec.STRENGTH_BITS),
             "frame_features": Out(FRAME_FEATURES_BITS),
             "overflow": Out(32),
-        })
+        }
+        if histogram:
+            members["frame_histogram"] = Out(histogram_layout())
+        super().__init__(members)
 
     def elaborate(self, platform):
         m = Module()
@@ -167,9 +178,9 @@ class HarrisSuppress(wiring.Component):
                 peak = peak & (c >= n)
         thr = Mux(self.threshold == 0, 1, self.threshold)
         in_border = (w.x >= B) & (w.x < W - B) & (w.y >= B) & (w.y < H - B)
-        s1 = p.stage(strength=c, x=w.x, y=w.y, sof=w.sof, eol=w.eol,
-                     feature=peak & in_border & (c >= thr),
-                     eof=(w.x == W - 1) & (w.y == H - 1))
+        hist = {"candidate": peak & in_border & (c != 0), "bin": hist_bin(m, c)} if self.histogram else {}
+        s1 = p.stage(strength=c, x=w.x, y=w.y, sof=w.sof, eol=w.eol, feature=peak & in_border & (c >= thr),
+                     eof=(w.x == W - 1) & (w.y == H - 1), **hist)
         # Whether the end-of-frame record may have to wait, from the last cycle's level: the level
         # grows by one a cycle at most, so below depth − 2 then, the FIFO has room now. The stall of
         # the whole detector then starts at a register, not at the FIFO's level compare (timing);
@@ -195,12 +206,62 @@ class HarrisSuppress(wiring.Component):
                 m.d.sync += self.overflow.eq(self.overflow + 1)
         with m.If(step & s1.eof):
             m.d.sync += [self.frame_features.eq(count), count.eq(0)]
+        if self.histogram:
+            self._histogram(m, step & s1.candidate, s1.bin, step & s1.eof)
         # The FIFO's block-RAM output is registered before it leaves the detector (timing: in the
         # sensor its consumer is far from it), and the consumer's ready ends at that register.
         m.submodules.features_out = out = SkidBuffer(FeatureRecord())
         connect(m, fifo.r_stream, out.i)
         connect(m, out.o, wiring.flipped(self.features))
         return m
+
+    def _histogram(self, m, hit, bin_, eof):
+        """Count candidates by bin (``hit`` in a cycle the pipeline steps, ``bin_`` registered), and
+        publish the counts to ``frame_histogram`` after ``eof``.
+
+        The counts are two 16 × 20 memories of LUTs (even and odd bins) with asynchronous reads: a
+        candidate's count is read, incremented and written back in its own cycle, so a candidate of the
+        same bin in the next cycle reads the written value without forwarding, and the detector never
+        waits. One incrementer serves every bin, and the memories' own decoders replace the 31-way
+        multiplexer and 31 enables of counters in flip-flops (a 16-deep LUT memory is one LUT a bit:
+        40 LUTs for both). After the end of a frame a sweep of 16 cycles copies bins 2i and 2i + 1
+        into ``frame_histogram`` and clears them, in the (i + 1)-th cycle after ``eof``; two memories
+        halve the sweep, so that it ends before the next frame's first candidate, which is
+        ``BORDER·(width + 1) ≥ 24`` pixels after that frame's start. After a reset the same sweep
+        only clears (the memories have no reset), and ``frame_histogram`` is 0.
+        """
+        bins, half = spec.HIST_BINS, (spec.HIST_BINS + 1) // 2
+        assert spec.BORDER * (self.width + 1) >= half, "the sweep would meet the next frame's candidates"
+        sweep = Signal(range(half + 1), init=0)             # half: idle; from reset, a clearing sweep
+        publish = Signal()                                  # the sweep copies to frame_histogram
+        sweeping = sweep != half
+        total = Signal(spec.HIST_BITS)                      # the candidate's bin's count, plus one
+        ports = []
+        for parity in (0, 1):
+            m.submodules[f"hist{parity}"] = mem = Memory(shape=spec.HIST_BITS, depth=half, init=[])
+            rd, wr = mem.read_port(domain="comb"), mem.write_port()
+            m.d.comb += [rd.addr.eq(Mux(sweeping, sweep, bin_[1:])), wr.addr.eq(rd.addr),
+                         wr.data.eq(Mux(sweeping, 0, total)), wr.en.eq(sweeping | (hit & (bin_[0] == parity)))]
+            ports.append(rd)
+        m.d.comb += total.eq(Mux(bin_[0], ports[1].data, ports[0].data) + 1)
+        with m.If(sweeping):
+            m.d.sync += sweep.eq(sweep + 1)
+        for k in range(bins):                               # an enable per published pair of counts
+            with m.If(publish & (sweep == k // 2)):
+                m.d.sync += self.frame_histogram[k].eq(ports[k % 2].data)
+        with m.If(eof):
+            m.d.sync += [sweep.eq(0), publish.eq(1)]
+
+
+def hist_bin(m, code):
+    """The histogram bin of a strength code ≥ 1 (``docs/harris.md``; model ``hist_bin``): the bit
+    length − 1 of codes below 512 (a priority encoder of 9 bits), else the exponent field + 7."""
+    low = Signal(4)
+    for n in range(spec.MANTISSA_BITS + 1):                 # the highest set bit wins
+        with m.If(code[n]):
+            m.d.comb += low.eq(n)
+    exponent = code[spec.MANTISSA_BITS:]
+    return Mux(exponent < 2, low, exponent + spec.MANTISSA_BITS - 1)[:5]
 
 
 class Harris(wiring.Component):
@@ -216,6 +277,10 @@ class Harris(wiring.Component):
     fifo_depth : int
         Feature FIFO entries, at least 4 (one is kept for the end-of-frame record). 4,096 holds more
         than the paper's 2,636 features of a frame even if the consumer takes none during the frame.
+    histogram : bool
+        The candidate histogram (default; ``frame_histogram``, ``docs/harris.md``): two 16 × 20-bit
+        LUT memories, an incrementer and 620 flip-flops of published counts. False leaves it out (and
+        the port).
 
     Attributes
     ----------
@@ -231,24 +296,32 @@ class Harris(wiring.Component):
         (it never wraps).
     overflow : Out(32)
         Features dropped because the feature FIFO was full.
+    frame_histogram : Out(ArrayLayout(HIST_BITS, HIST_BINS)) (with ``histogram``)
+        Per octave of the response (bin b: 2^b ≤ R < 2^(b+1)), the candidates (features at threshold
+        1) of the last completed frame; bins 2i and 2i + 1 are updated i + 1 cycles after that frame's
+        end-of-frame record.
     frames, frame_errors, dropped, error
         Input framing status (``docs/pixel_stream.md``).
     """
 
-    def __init__(self, width=640, height=480, nms=True, fifo_depth=4096):
+    def __init__(self, width=640, height=480, nms=True, fifo_depth=4096, histogram=True):
         check_geometry(width, height, min_size=2 * spec.BORDER + 1)
         if fifo_depth < 4:
             raise ValueError(f"fifo_depth {fifo_depth}: at least 4 (the end-of-frame record's entry and "
                              "the two its wait is decided early by)")
         self.width, self.height, self.nms, self.fifo_depth = width, height, nms, fifo_depth
-        super().__init__({
+        self.histogram = histogram
+        members = {
             "i": In(pixel_stream(8)),
             "response": Out(pixel_stream(spec.STRENGTH_BITS)),
             "features": Out(stream.Signature(FeatureRecord())),
             "threshold": In(spec.STRENGTH_BITS),
             "frame_features": Out(FRAME_FEATURES_BITS), "overflow": Out(32),
             "frames": Out(32), "frame_errors": Out(32), "dropped": Out(32), "error": Out(1),
-        })
+        }
+        if histogram:
+            members["frame_histogram"] = Out(histogram_layout())
+        super().__init__(members)
 
     def elaborate(self, platform):
         m = Module()
@@ -262,7 +335,7 @@ class Harris(wiring.Component):
         m.submodules.strength = resp = HarrisResponse(W, H)
         m.submodules.nms_in = nms_in = SkidBuffer(resp.o.payload.shape())
         m.submodules.nms_window = nw = WindowGenerator(3, spec.STRENGTH_BITS, W, H)
-        m.submodules.suppress = sup = HarrisSuppress(W, H, self.nms, self.fifo_depth)
+        m.submodules.suppress = sup = HarrisSuppress(W, H, self.nms, self.fifo_depth, self.histogram)
         wiring.connect(m, wiring.flipped(self.i), gw.i)
         connect(m, gw.o, prod.i)
         connect(m, prod.o, sum_in.i)
@@ -279,4 +352,6 @@ class Harris(wiring.Component):
             self.frames.eq(gw.frames), self.frame_errors.eq(gw.frame_errors),
             self.dropped.eq(gw.dropped), self.error.eq(gw.error),
         ]
+        if self.histogram:
+            m.d.comb += self.frame_histogram.eq(sup.frame_histogram)
         return m

@@ -103,6 +103,47 @@ def test_model_equals_the_spec_transcribed_pixel_by_pixel(case, threshold, nms):
     assert [tuple(int(v) for v in f) for f in got[["x", "y", "strength"]].tolist()] == feats
 
 
+@settings(max_examples=200, deadline=None)
+@given(case=_small_frames(), threshold=st.integers(0, 3000), nms=st.booleans())
+def test_model_histogram_equals_the_spec(case, threshold, nms):
+    """The candidate histogram (docs/harris.md, "Strength histogram") against the spec's features at
+    threshold 1, binned by code >> 8; and the features of ``features_and_histogram`` are those of
+    ``features`` at any threshold."""
+    frame, received = case
+    _, candidates = _spec_harris(frame, 1, nms, received)
+    want = [0] * model.HIST_BINS
+    for _, _, s in candidates:       # the octave of R: its bit length − 1 (code: exponent n − 8 from 512 on)
+        want[s.bit_length() - 1 if s < 512 else (s >> 8) + 7] += 1
+    assert model.histogram(frame, nms, received).tolist() == want
+    feats, hist = model.features_and_histogram(frame, threshold, nms, received)
+    assert hist.tolist() == want and feats.tolist() == model.features(frame, threshold, nms, received).tolist()
+
+
+def test_model_histogram_bins_and_widths():
+    """31 bins cover every code (6,143 in bin 30), a bin's floor is a threshold, and 20 bits hold
+    every pixel of the largest frame."""
+    assert model.HIST_BINS == 31 and model.CODE_MAX == 6143 == model.strength_code((1 << 31) - 1)
+    assert model.hist_bin(model.CODE_MAX) == model.HIST_BINS - 1 and 1 << model.HIST_BITS > 1024 * 512
+    frame = images.photo("gravel", 1.25)[:240, :320]
+    hist = model.histogram(frame)
+    for b in range(model.HIST_BINS):
+        assert model.count_at_least(hist, b) == len(model.features(frame, model.hist_floor(b)))
+    assert [model.hist_floor(b) for b in (0, 1, 8, 9, 10, 30)] == [1, 2, 256, 512, 768, 5888]
+
+
+def test_histogram_can_be_left_out():
+    """``histogram=False``: no port and no histogram memory in the Verilog."""
+    from amaranth.back import verilog
+
+    from heliovision.hdl.harris import Harris
+
+    with_it, without = Harris(16, 12), Harris(16, 12, histogram=False)
+    assert "frame_histogram" in with_it.signature.members and "frame_histogram" not in without.signature.members
+    assert "hist" in verilog.convert(with_it, name="harris")
+    text = verilog.convert(without, name="harris")
+    assert "frame_histogram" not in text and "hist" not in text
+
+
 def test_model_strength_code_equals_the_spec():
     rng = np.random.default_rng(0)
     powers = ((1 << np.arange(1, 52)) + np.array([[-1], [0], [1]])).ravel()     # around every bit length
@@ -137,6 +178,30 @@ def test_rtl_strength_code_equals_the_model():
     sim.add_testbench(bench)
     sim.run()
     assert got == model.strength_code(values).tolist()
+
+
+def test_rtl_hist_bin_equals_the_model():
+    """The datapath's bin of every code 1..6,143 (``hdl/harris.py``, ``hist_bin``) against the model."""
+    from amaranth import Signal
+    from amaranth.sim import Simulator
+
+    from heliovision.hdl.harris import hist_bin
+
+    m = Module()
+    code = Signal(model.STRENGTH_BITS)
+    b = Signal(5)
+    m.d.comb += b.eq(hist_bin(m, code))
+    got = []
+
+    async def bench(ctx):
+        for v in range(1, model.CODE_MAX + 1):
+            ctx.set(code, v)
+            got.append(ctx.get(b))
+
+    sim = Simulator(m)
+    sim.add_testbench(bench)
+    sim.run()
+    assert got == model.hist_bin(np.arange(1, model.CODE_MAX + 1)).tolist()
 
 
 def test_model_plateau_tie_rule():
@@ -195,7 +260,68 @@ def test_model_finds_many_features_in_a_vga_frame():
 
 # --- RTL -----------------------------------------------------------------------------------------
 
+def scene_frames(kinds, h, w, seed):
+    """Gray frames of the named kinds: those of :mod:`tb.images`, and ``photo:NAME`` (a crop of a
+    photograph of ground, enlarged 1.25×), ``soft:NAME`` (the same blurred σ 2 px at a quarter of its
+    contrast), ``saturated`` (a texture at three times its contrast, clipped to 0 and 255)."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for j, kind in enumerate(kinds):
+        name = kind.split(":")[-1]
+        if kind.startswith(("photo:", "soft:")):
+            big = images.photo(name, 1.25)
+            y, x = (int(rng.integers(0, n - m)) for n, m in zip(big.shape, (h, w)))
+            g = big[y:y + h, x:x + w]
+            if kind.startswith("soft:"):
+                g = np.clip(128 + (cv2.GaussianBlur(g.astype(np.float32), (0, 0), 2) - g.mean()) / 4, 0, 255)
+            out.append(g.astype(np.uint8))
+        elif kind == "saturated":
+            t = images.make("texture", h, w, seed + j).astype(float)
+            out.append(np.clip((t - 128) * 3 + 128, 0, 255).astype(np.uint8))
+        else:
+            out.append(images.make(kind, h, w, seed + j))
+    return out
+
+
+class HistogramMonitor:
+    """Samples ``frame_histogram`` at every clock edge and keeps each value that held for more than
+    ``HIST_BINS`` cycles: the published histogram of a frame (the sweep that publishes one changes
+    bin k in the k-th cycle after the frame's end). Two frames in a row with equal histograms show
+    as one value."""
+
+    def __init__(self, dut):
+        self.dut, self.values, self._last, self._since, self._cycle = dut, [], None, 0, 0
+
+    async def run(self):
+        from cocotb.triggers import RisingEdge
+
+        while True:
+            await RisingEdge(self.dut.clk)
+            self._cycle += 1
+            value = int(self.dut.frame_histogram.value)
+            if value != self._last:
+                self._settle()
+                self._last, self._since = value, self._cycle
+
+    def _settle(self):
+        if self._last is not None and self._cycle - self._since > model.HIST_BINS and \
+                (not self.values or self.values[-1] != self._last):
+            self.values.append(self._last)
+
+    def histograms(self):
+        self._settle()
+        mask = (1 << model.HIST_BITS) - 1
+        return [[v >> (model.HIST_BITS * k) & mask for k in range(model.HIST_BINS)] for v in self.values]
+
+
+def _distinct(seq):
+    """``seq`` without repeats of the entry before (what :class:`HistogramMonitor` can tell apart)."""
+    return [v for j, v in enumerate(seq) if j == 0 or v != seq[j - 1]]
+
+
 async def _run(dut):
+    import cocotb
+
     from heliovision.hdl.harris import FeatureRecord
     from heliovision.hdl.pixel import PixelLayout
     from heliovision.hdl.sim.payload import pack
@@ -203,16 +329,22 @@ async def _run(dut):
 
     cfg = config()
     w, h = cfg["size"]
-    data, sof, eol = transfers(cfg)
+    frames = scene_frames(cfg["kinds"], h, w, cfg["seed"]) if cfg.get("scenes") else None
+    data, sof, eol = transfers(cfg, frames)
     framing = split_frames(data, sof, eol, w, h)
     nf = len(framing.frames)
     pairs = list(zip(framing.frames, framing.received))
     expected = [model.features(f, cfg["threshold"], cfg["nms"], r) for f, r in pairs]
+    hists = [model.histogram(f, cfg["nms"], r).tolist() for f, r in pairs]
     strengths = np.stack([model.response(f, r)[0] for f, r in pairs])
     n_feat = sum(len(e) for e in expected)
     tb = CoreTB(dut, cfg["pattern"], cfg["seed"], sinks=("response", "features"))
     dut.threshold.value = cfg["threshold"]
     await tb.reset()
+    monitor = HistogramMonitor(dut) if cfg["histogram"] else None
+    if monitor:
+        compare_values("frame_histogram after reset", 0, int(dut.frame_histogram.value))
+        cocotb.start_soon(monitor.run())
     words = pack(PixelLayout(8), data=data, sof=sof, eol=eol)
     overflow = cfg.get("overflow", False)
     got = await tb.stream(
@@ -251,16 +383,33 @@ async def _run(dut):
     compare_values("frames", nf, int(dut.frames.value))
     compare_values("frame_errors", framing.errors, int(dut.frame_errors.value))
     compare_values("dropped", framing.dropped, int(dut.dropped.value))
+    if monitor:
+        from cocotb.triggers import ClockCycles
+
+        await ClockCycles(dut.clk, 2 * model.HIST_BINS)    # the last frame's publication has settled
+        # Every frame's histogram as published (a frame cut short by a framing error too), in order.
+        got_h = monitor.histograms()
+        want_h = _distinct([[0] * model.HIST_BINS] + hists)          # from the reset value on
+        if got_h != want_h:
+            first = next(k for k in range(len(want_h) + 1) if k >= len(got_h) or got_h[k] != want_h[k])
+            raise AssertionError(f"frame_histogram: {len(got_h)} published values, {len(want_h)} expected; "
+                                 f"first difference at {first}: {got_h[first:first + 1]} vs "
+                                 f"{want_h[first:first + 1]}")
+        mask = (1 << model.HIST_BITS) - 1
+        last = [int(dut.frame_histogram.value) >> (model.HIST_BITS * k) & mask for k in range(model.HIST_BINS)]
+        compare_values("frame_histogram of the last frame", hists[-1], last)
+        assert any(map(any, hists)) or not cfg.get("scenes"), "no frame has a candidate: the test tests nothing"
     report(tb, pixels=nf * w * h, features=n_feat)
 
 
 run_harris = cocotb.test()(_run)
 
 
-def _sim(sim, size, nms=True, fifo_depth=4096, threshold=model.DEFAULT_THRESHOLD, **cfg):
-    params = {"width": size[0], "height": size[1], "nms": nms, "fifo_depth": fifo_depth}
-    runner.run(sim, "harris", "heliovision.hdl.harris:Harris", params, "tb.test_harris",
-               env={"size": size, "nms": nms, "threshold": threshold, **cfg})
+def _sim(sim, size, nms=True, fifo_depth=4096, threshold=model.DEFAULT_THRESHOLD, histogram=True, spec=None,
+         **cfg):
+    params = {"width": size[0], "height": size[1], "nms": nms, "fifo_depth": fifo_depth, "histogram": histogram}
+    runner.run(sim, "harris", spec or "heliovision.hdl.harris:Harris", params, "tb.test_harris",
+               env={"size": size, "nms": nms, "threshold": threshold, "histogram": histogram, **cfg})
 
 
 @pytest.mark.parametrize("pattern", ["none", "random", "bursty"])
@@ -277,6 +426,18 @@ def test_rtl_resynchronises_after_frame_errors(sim):
     _sim(sim, [40, 24], kinds=kinds,
          faults=[None, "short", "bad_eol", "junk", "long", "bad_start", "long_line", None],
          pattern="random", seed=23)
+
+
+@pytest.mark.parametrize("nms", [True, False])
+def test_rtl_histogram_on_photographs_and_framing_errors(sim, nms):
+    """The candidate histogram, published at each frame's end, equals the model's on crops of the
+    photographs (crisp and soft), a saturated texture and a flat frame, with frames cut short and a
+    short line among them (their histograms count the pixels that arrived)."""
+    kinds = ["photo:gravel", "soft:grass", "saturated", "flat", "photo:grass", "soft:gravel", "photo:gravel",
+             "texture"]
+    faults = [None, None, None, "short", "short", "bad_eol", None, None]
+    _sim(sim, [40, 24], nms=nms, threshold=model.DEFAULT_THRESHOLD if nms else 1500, kinds=kinds, faults=faults,
+         scenes=True, pattern="random", seed=31)
 
 
 def test_rtl_feature_overflow_is_counted(sim):
@@ -389,7 +550,7 @@ class MisplacedHarris(wiring.Component):
                      self.features.payload.eq(core.features.payload),
                      self.features.payload.word.x.eq(core.features.payload.word.x ^ 1),
                      core.threshold.eq(self.threshold)]
-        for name in ("frame_features", "overflow", "frames", "frame_errors", "dropped", "error"):
+        for name in ("frame_features", "overflow", "frames", "frame_errors", "dropped", "error", "frame_histogram"):
             m.d.comb += getattr(self, name).eq(getattr(core, name))
         return m
 

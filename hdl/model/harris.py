@@ -7,6 +7,7 @@ the part where they lie in it, or padded with zeros as the window generator's bo
 
 import numpy as np
 
+from heliovision.hdl.limits import MAX_HEIGHT, MAX_WIDTH
 from heliovision.hdl.model.window import inside_mask
 
 GRAD_SHIFT = 2        # 11-bit Prewitt gradients → 9-bit, so that squares fit 16 bits
@@ -20,6 +21,13 @@ MANTISSA_BITS = 8     # strength code: exact below 2^9, then 8 bits after the le
 #: lowest threshold 1 (R ≥ 1,024): the commands' default.
 DEFAULT_THRESHOLD = 768
 BORDER = 3            # features need gradient (1) + sum (1) + non-maximum-suppression (1) windows
+#: The largest strength code the datapath gives (R < 2^31: exponent 23, mantissa 255).
+CODE_MAX = (31 - MANTISSA_BITS) << MANTISSA_BITS | ((1 << MANTISSA_BITS) - 1)
+#: Candidate histogram (docs/harris.md, "Strength histogram"): bin b counts the candidates whose
+#: response has bit length b + 1 (2^b ≤ R < 2^(b+1)): one octave of R a bin over the whole range, the
+#: linear codes below 512 included (bit length of the code) and then code >> 8 plus 7.
+HIST_BINS = (CODE_MAX >> MANTISSA_BITS) + MANTISSA_BITS                 # 31: R < 2^31
+HIST_BITS = (MAX_WIDTH * MAX_HEIGHT).bit_length()           # 20
 
 
 def _pad(a):
@@ -161,7 +169,56 @@ def suppress(strength, threshold, nms=True):
 def features(frame, threshold=DEFAULT_THRESHOLD, nms=True, received=None):
     """Features of a frame in raster order: a structured array with ``x``, ``y``, ``strength``."""
     strength, _ = response(frame, received)
-    ys, xs = np.divmod(np.flatnonzero(suppress(strength, threshold, nms)), strength.shape[1])
+    return _feature_array(strength, suppress(strength, threshold, nms))
+
+
+def _feature_array(strength, mask):
+    ys, xs = np.divmod(np.flatnonzero(mask), strength.shape[1])
     out = np.zeros(len(xs), dtype=[("x", np.uint16), ("y", np.uint16), ("strength", np.uint16)])
     out["x"], out["y"], out["strength"] = xs, ys, strength[ys, xs]
     return out
+
+
+def hist_bin(code):
+    """The histogram bin of strength codes ``code`` ≥ 1: ``floor(log2 R)`` of the responses they code,
+    the code's bit length − 1 below 512, else ``(code >> 8) + 7``."""
+    code = np.asarray(code, np.int64)
+    low = np.frexp(np.maximum(code, 1).astype(np.float64))[1] - 1      # exact: bit length − 1
+    return np.where(code < 2 << MANTISSA_BITS, low, (code >> MANTISSA_BITS) + MANTISSA_BITS - 1)
+
+
+def hist_floor(b):
+    """The smallest strength code of bin ``b``: ``strength_code(2^b)`` (a threshold at a bin edge)."""
+    return int(strength_code(1 << int(b)))
+
+
+def strength_histogram(strength, nms=True):
+    """The candidate histogram of a strength image: bin ``k`` counts the candidates (the features at
+    threshold 1: ``BORDER`` from the edge, strength ≥ 1, a 3×3 maximum with ``nms``) whose code
+    is in bin ``k`` (:func:`hist_bin`); ``HIST_BINS`` int64 counts."""
+    strength = np.asarray(strength)
+    return _bins(strength, suppress(strength, 1, nms))
+
+
+def _bins(strength, candidates):
+    return np.bincount(hist_bin(strength[candidates]), minlength=HIST_BINS).astype(np.int64)
+
+
+def histogram(frame, nms=True, received=None):
+    """The candidate histogram of a frame (``docs/harris.md``, "Strength histogram"): what the
+    detector publishes at the frame's end, whatever its threshold; ``received`` as :func:`response`
+    (a frame cut short by a framing error counts the candidates of the pixels that arrived)."""
+    return strength_histogram(response(frame, received)[0], nms)
+
+
+def features_and_histogram(frame, threshold=DEFAULT_THRESHOLD, nms=True, received=None):
+    """:func:`features` and :func:`histogram` of a frame from one response image: the features are
+    the candidates at or above the threshold (suppression does not depend on it)."""
+    strength, _ = response(frame, received)
+    candidates = suppress(strength, 1, nms)
+    return _feature_array(strength, candidates & (strength >= max(threshold, 1))), _bins(strength, candidates)
+
+
+def count_at_least(hist, b):
+    """The candidates a histogram says have strength ≥ ``hist_floor(b)``, exactly: bins ``b`` up."""
+    return int(np.sum(np.asarray(hist)[b:]))
