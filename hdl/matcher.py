@@ -49,7 +49,8 @@ class Matcher(wiring.Component):
         Template positions per group and cycle (4: the paper's four processing elements).
     squares : str or sequence of str
         How the groups square differences, for all groups or one entry per group: ``"table"``
-        (block RAM) or ``"multiplier"`` (DSP48s); see :class:`heliovision.hdl.ssd_group.SSDGroup`.
+        (block RAM), ``"multiplier"`` (DSP48s) or ``"ecp5_dsp"`` (ECP5 multiplier blocks); see
+        :class:`heliovision.hdl.ssd_group.SSDGroup`.
         Mixing them spends both resources where one alone would run out.
     buffer_depth : int
         Features the dispatcher holds. It must hold a frame's features while the next frame is
