@@ -135,9 +135,17 @@ def strength_code(m, r):
     return code
 
 
+class HistogramBin(data.StructLayout):
+    """One published bin: its ``count`` and the ``frame`` it counts (the detector's completed frames
+    then, modulo 256: 1 for the first frame after reset, 0 for none yet)."""
+
+    def __init__(self):
+        super().__init__({"count": spec.HIST_BITS, "frame": spec.HIST_FRAME_BITS})
+
+
 def histogram_layout():
-    """The candidate histogram port: ``HIST_BINS`` counts of ``HIST_BITS`` (``docs/harris.md``)."""
-    return data.ArrayLayout(spec.HIST_BITS, spec.HIST_BINS)
+    """The candidate histogram port: ``HIST_BINS`` :class:`HistogramBin` (``docs/harris.md``)."""
+    return data.ArrayLayout(HistogramBin(), spec.HIST_BINS)
 
 
 class HarrisSuppress(wiring.Component):
@@ -236,6 +244,9 @@ class HarrisSuppress(wiring.Component):
         publish = Signal()                                  # the sweep copies to frame_histogram
         sweeping = sweep != half
         total = Signal(spec.HIST_BITS)                      # the candidate's bin's count, plus one
+        # Frames completed, modulo 256: each published bin carries the frame it counts, so that a
+        # reader who reads the bins one by one can tell a histogram that changed while it read.
+        completed = Signal(spec.HIST_FRAME_BITS)
         ports = []
         for parity in (0, 1):
             m.submodules[f"hist{parity}"] = mem = Memory(shape=spec.HIST_BITS, depth=half, init=[])
@@ -248,9 +259,10 @@ class HarrisSuppress(wiring.Component):
             m.d.sync += sweep.eq(sweep + 1)
         for k in range(bins):                               # an enable per published pair of counts
             with m.If(publish & (sweep == k // 2)):
-                m.d.sync += self.frame_histogram[k].eq(ports[k % 2].data)
+                m.d.sync += [self.frame_histogram[k].count.eq(ports[k % 2].data),
+                             self.frame_histogram[k].frame.eq(completed)]
         with m.If(eof):
-            m.d.sync += [sweep.eq(0), publish.eq(1)]
+            m.d.sync += [sweep.eq(0), publish.eq(1), completed.eq(completed + 1)]
 
 
 def hist_bin(m, code):
@@ -279,8 +291,8 @@ class Harris(wiring.Component):
         than the paper's 2,636 features of a frame even if the consumer takes none during the frame.
     histogram : bool
         The candidate histogram (default; ``frame_histogram``, ``docs/harris.md``): two 16 × 20-bit
-        LUT memories, an incrementer and 620 flip-flops of published counts. False leaves it out (and
-        the port).
+        LUT memories, an incrementer and 620 + 128 flip-flops of published counts and frame
+        numbers. False leaves it out (and the port).
 
     Attributes
     ----------
@@ -296,10 +308,10 @@ class Harris(wiring.Component):
         (it never wraps).
     overflow : Out(32)
         Features dropped because the feature FIFO was full.
-    frame_histogram : Out(ArrayLayout(HIST_BITS, HIST_BINS)) (with ``histogram``)
+    frame_histogram : Out(ArrayLayout(HistogramBin(), HIST_BINS)) (with ``histogram``)
         Per octave of the response (bin b: 2^b ≤ R < 2^(b+1)), the candidates (features at threshold
-        1) of the last completed frame; bins 2i and 2i + 1 are updated i + 1 cycles after that frame's
-        end-of-frame record.
+        1) of the last completed frame and that frame's number (modulo 256, from 1); bins 2i and
+        2i + 1 are updated i + 1 cycles after that frame's end-of-frame record.
     frames, frame_errors, dropped, error
         Input framing status (``docs/pixel_stream.md``).
     """

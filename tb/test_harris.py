@@ -286,8 +286,8 @@ def scene_frames(kinds, h, w, seed):
 class HistogramMonitor:
     """Samples ``frame_histogram`` at every clock edge and keeps each value that held for more than
     ``HIST_BINS`` cycles: the published histogram of a frame (the sweep that publishes one changes
-    bin k in the k-th cycle after the frame's end). Two frames in a row with equal histograms show
-    as one value."""
+    bins 2i and 2i + 1 in the (i + 1)-th cycle after the frame's end), as ``(frame, counts)`` per
+    bin."""
 
     def __init__(self, dut):
         self.dut, self.values, self._last, self._since, self._cycle = dut, [], None, 0, 0
@@ -304,19 +304,19 @@ class HistogramMonitor:
                 self._last, self._since = value, self._cycle
 
     def _settle(self):
-        if self._last is not None and self._cycle - self._since > model.HIST_BINS and \
-                (not self.values or self.values[-1] != self._last):
+        if self._last is not None and self._cycle - self._since > model.HIST_BINS:
             self.values.append(self._last)
 
     def histograms(self):
         self._settle()
-        mask = (1 << model.HIST_BITS) - 1
-        return [[v >> (model.HIST_BITS * k) & mask for k in range(model.HIST_BINS)] for v in self.values]
+        return [unpack_histogram(v) for v in self.values]
 
 
-def _distinct(seq):
-    """``seq`` without repeats of the entry before (what :class:`HistogramMonitor` can tell apart)."""
-    return [v for j, v in enumerate(seq) if j == 0 or v != seq[j - 1]]
+def unpack_histogram(value):
+    """``(frames, counts)`` of the bins of a ``frame_histogram`` value."""
+    width = model.HIST_BITS + model.HIST_FRAME_BITS
+    bins = [value >> (width * k) & ((1 << width) - 1) for k in range(model.HIST_BINS)]
+    return [b >> model.HIST_BITS for b in bins], [b & ((1 << model.HIST_BITS) - 1) for b in bins]
 
 
 async def _run(dut):
@@ -387,17 +387,17 @@ async def _run(dut):
         from cocotb.triggers import ClockCycles
 
         await ClockCycles(dut.clk, 2 * model.HIST_BINS)    # the last frame's publication has settled
-        # Every frame's histogram as published (a frame cut short by a framing error too), in order.
-        got_h = monitor.histograms()
-        want_h = _distinct([[0] * model.HIST_BINS] + hists)          # from the reset value on
+        # Every frame's histogram as published (a frame cut short by a framing error too), in order,
+        # each bin with the frame's number (from 1; 0 after reset), and the last one as it stays.
+        got_h = [(frames_, counts) for frames_, counts in monitor.histograms()]
+        want_h = [([j % (1 << model.HIST_FRAME_BITS)] * model.HIST_BINS, c)
+                  for j, c in enumerate([[0] * model.HIST_BINS] + hists)]
         if got_h != want_h:
             first = next(k for k in range(len(want_h) + 1) if k >= len(got_h) or got_h[k] != want_h[k])
             raise AssertionError(f"frame_histogram: {len(got_h)} published values, {len(want_h)} expected; "
                                  f"first difference at {first}: {got_h[first:first + 1]} vs "
                                  f"{want_h[first:first + 1]}")
-        mask = (1 << model.HIST_BITS) - 1
-        last = [int(dut.frame_histogram.value) >> (model.HIST_BITS * k) & mask for k in range(model.HIST_BINS)]
-        compare_values("frame_histogram of the last frame", hists[-1], last)
+        compare_values("frame_histogram at the end", want_h[-1], unpack_histogram(int(dut.frame_histogram.value)))
         assert any(map(any, hists)) or not cfg.get("scenes"), "no frame has a candidate: the test tests nothing"
     report(tb, pixels=nf * w * h, features=n_feat)
 

@@ -28,6 +28,8 @@ CODE_MAX = (31 - MANTISSA_BITS) << MANTISSA_BITS | ((1 << MANTISSA_BITS) - 1)
 #: linear codes below 512 included (bit length of the code) and then code >> 8 plus 7.
 HIST_BINS = (CODE_MAX >> MANTISSA_BITS) + MANTISSA_BITS                 # 31: R < 2^31
 HIST_BITS = (MAX_WIDTH * MAX_HEIGHT).bit_length()           # 20
+#: Width of a published bin's frame number (completed frames modulo 256; docs/harris.md).
+HIST_FRAME_BITS = 8
 
 
 def _pad(a):
