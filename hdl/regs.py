@@ -15,7 +15,7 @@ Every register is 32 bits at a byte offset on the Wishbone bus (word-aligned). K
 import dataclasses
 
 from heliovision.hdl.model.colour_class import MAX_CLASSES
-from heliovision.hdl.model.harris import DEFAULT_THRESHOLD
+from heliovision.hdl.model.harris import CODE_MAX, DEFAULT_THRESHOLD, HIST_BINS, HIST_BITS, HIST_FRAME_BITS, hist_floor
 from heliovision.hdl.model.matcher import (
     NEIGHBOURS,
     OFFSET_X_BITS,
@@ -31,7 +31,9 @@ TAP_SOURCES = ("gray", "hsv", "mask", "rank", "harris")
 #: Interrupt causes in IRQ_PENDING (bits 0 up).
 IRQ_CAUSES = 5
 SENSOR_ID = 0x48564953          # "HVIS"
-VERSION = 0x00010100            # 1.1.0 (1.1: SEARCH_OFFSET): major, minor, patch bytes (patch in bits 7:0)
+VERSION = 0x00010200            # 1.2.0 (1.1: SEARCH_OFFSET, 1.2: HARRIS_HIST_k): major, minor, patch bytes
+#: Byte offset of HARRIS_HIST_0; HARRIS_HIST_k follows at 4k (the Harris candidate histogram).
+HARRIS_HIST_BASE = 0x200
 #: A match record (``MatchLayout``: x, y, x2, y2, then ssd, second and the neighbours) in 32-bit
 #: words of the match FIFO, least significant first.
 MATCH_WORDS = -(-(10 + 9 + 10 + 9 + SSD_BITS * (2 + len(NEIGHBOURS))) // 32)
@@ -157,6 +159,15 @@ def _registers():
                 Field("V_LO", 0, 8, "lowest value"), Field("V_HI", 8, 8, "highest value"))),
         ]
     regs += [Register(name, 0x100 + 4 * j, "ro", doc) for j, (name, _, doc) in enumerate(STATUS)]
+    for k in range(HIST_BINS):
+        lo, hi = hist_floor(k), hist_floor(k + 1) - 1 if k + 1 < HIST_BINS else CODE_MAX
+        regs.append(Register(
+            f"HARRIS_HIST_{k}", HARRIS_HIST_BASE + 4 * k, "ro",
+            f"Harris candidate histogram, bin {k}: the last complete frame's candidates (features at threshold 1) "
+            f"with 2^{k} <= R < 2^{k + 1}, strength code {lo}..{hi} (docs/harris.md)", (
+                Field("COUNT", 0, HIST_BITS, "candidates"),
+                Field("FRAME", 24, HIST_FRAME_BITS, "the frame they are of: frames the detector completed, modulo "
+                      "256 (1: the first after reset; 0: none yet)"))))
     return regs
 
 

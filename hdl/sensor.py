@@ -65,6 +65,9 @@ class VisionSensor(wiring.Component):
         Words of the result FIFOs.
     tap_fifo : int
         Pixels of the image tap's FIFO.
+    histogram : bool
+        Harris's candidate histogram (default), read in ``HARRIS_HIST_0..23`` (``docs/harris.md``);
+        False leaves it out of the detector, and those registers read 0.
 
     Attributes
     ----------
@@ -78,8 +81,9 @@ class VisionSensor(wiring.Component):
     """
 
     def __init__(self, width=640, height=480, groups=4, lanes=4, camera=True, addr_bits=ADDR_BITS,
-                 match_fifo=4096, streak_fifo=2048, tap_fifo=512, squares="table"):
+                 match_fifo=4096, streak_fifo=2048, tap_fifo=512, squares="table", histogram=True):
         self.width, self.height, self.groups, self.lanes = width, height, groups, lanes
+        self.histogram = histogram
         self.squares = squares
         self.camera, self.addr_bits = camera, addr_bits
         self.match_fifo, self.streak_fifo, self.tap_fifo = match_fifo, streak_fifo, tap_fifo
@@ -182,9 +186,16 @@ class VisionSensor(wiring.Component):
         connect(m, _slice(m, "gray", rgb_fork.o0), gray.i)
         m.submodules.gray_fork = gray_fork = Broadcast(PixelLayout(8), 3)
         connect(m, gray.o, gray_fork.i)
-        m.submodules.harris = harris = Harris(self.width, self.height)
+        m.submodules.harris = harris = Harris(self.width, self.height, histogram=self.histogram)
         connect(m, _slice(m, "harris", gray_fork.o0), harris.i)
         m.d.comb += [harris.response.ready.eq(1), harris.threshold.eq(self._active["threshold"])]
+        if self.histogram:               # registers of their own: a frame's value, never cleared
+            count, frame = regs.BY_NAME["HARRIS_HIST_0"].fields
+            for k in range(len(harris.frame_histogram)):
+                value = Signal(32, name=f"harris_hist_{k}")
+                m.d.comb += [value.bit_select(count.lsb, count.width).eq(harris.frame_histogram[k].count),
+                             value.bit_select(frame.lsb, frame.width).eq(harris.frame_histogram[k].frame),
+                             getattr(bank, f"harris_hist_{k}").eq(value)]
         m.submodules.store = store = FrameStore(self.width, self.height, 8, self.addr_bits)
         connect(m, _slice(m, "store", gray_fork.o1), store.i)
         m.submodules.matcher = matcher = Matcher(self.width, self.height, self.groups, self.lanes,

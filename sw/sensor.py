@@ -283,6 +283,11 @@ def served(reads, n_frames, width, height):
             snapshot[reg] = value
             if reg != SNAPSHOT[-1]:
                 continue
+            hist = histogram(snapshot)          # of whichever frame Harris last completed
+            if hist is not None and hist[0]:
+                j = _frame_of(hist[0], snapshot.get("COLOUR_FRAMES", 0), n_frames)
+                if j is not None:
+                    frames[j].histogram = hist[1]
             if pending & 1 and snapshot["MATCH_FRAME"] + 1 < n_frames:
                 k = snapshot["MATCH_FRAME"] + 1
                 n = snapshot["MATCH_FRAME_MATCHES"] - (snapshot["MATCH_LOST"] - last["MATCH_LOST"])
@@ -302,6 +307,36 @@ def served(reads, n_frames, width, height):
             if pending & 2:
                 last["STREAK_LOST"] = snapshot["STREAK_LOST"]
     return frames
+
+
+def histogram(counters):
+    """The Harris candidate histogram in the status registers ``counters`` as read
+    (``HARRIS_HIST_0..30``, ``docs/harris.md``): ``(frame, counts)``, the FRAME field every bin
+    carries (frames the detector had completed, modulo 256: 0 before the first) and an int64 array of
+    the COUNT fields; None when the registers were not read or not all of one frame (the detector
+    published a frame while they were read).
+    """
+    from heliovision.hdl.model.harris import HIST_BINS
+    from heliovision.hdl.regs import BY_NAME
+
+    names = [f"HARRIS_HIST_{k}" for k in range(HIST_BINS)]
+    if not all(n in counters for n in names):
+        return None
+    count, frame = BY_NAME[names[0]].fields
+    frames = {counters[n] >> frame.lsb & ((1 << frame.width) - 1) for n in names}
+    if len(frames) != 1:
+        return None
+    return frames.pop(), np.array([counters[n] >> count.lsb & ((1 << count.width) - 1) for n in names], np.int64)
+
+
+def _frame_of(tag, near, n_frames):
+    """The frame index (from 0) whose histogram carries FRAME ``tag`` (index + 1 modulo 256), the
+    one of the run's ``n_frames`` nearest to frame ``near``; None if there is none."""
+    from heliovision.hdl.model.harris import HIST_FRAME_BITS
+
+    period = 1 << HIST_FRAME_BITS
+    options = range((tag - 1) % period, n_frames, period)
+    return min(options, key=lambda j: abs(j - near), default=None)
 
 
 def _pairs(fields):

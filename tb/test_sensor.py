@@ -273,6 +273,10 @@ async def _run(dut):
                        "MATCH_MATCHED": sum(len(e.matches) for e in expected),
                        "MATCH_SKIPPED": sum(e.skipped for e in expected), "COLOUR_FRAMES": n,
                        "MATCH_LOST": 0, "STREAK_LOST": 0, "HARRIS_FRAME_FEATURES": len(expected[-1].features)})
+    # The last frame's Harris candidate histogram (it is clean in both scenarios), read as registers:
+    # each bin's count and the frame's number (the n-th the detector completed).
+    status.update({f"HARRIS_HIST_{b}": int(v) | n << 24 for b, v in enumerate(expected[-1].histogram)})
+    assert sum(expected[-1].histogram) > len(expected[-1].features), "the histogram must see more than features"
     for name, value in status.items():
         compare_values(name, value, await cpu.read1(name))
     if cfg["scenario"] == "faults":

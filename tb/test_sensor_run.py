@@ -22,6 +22,11 @@ def _check(got, want, what=""):
     for g, w in zip(got.frames, want.frames, strict=True):
         compare_records(f"{what}matches of pair ({w.k - 1}, {w.k})", w.matches, g.matches, MATCH_FIELDS)
         compare_records(f"{what}streaks of frame {w.k}", w.streaks, g.streaks, ["class", "row", "first", "last"])
+        # The Harris histogram as the software reader has it from HARRIS_HIST_k: every frame's from
+        # the MATCHES service of the pair it closes (Harris has finished it then); the first frame's
+        # only when its STREAKS service came after Harris finished it.
+        assert (g.histogram is None and w.k == 0) or g.histogram.tolist() == w.histogram.tolist(), \
+            f"{what}histogram of frame {w.k}: {g.histogram} read, {w.histogram} in the model"
     assert got.simulation["protocol_violations"] == 0
 
 

@@ -38,8 +38,10 @@ class Frame:
     """What the processor reads about frame ``k``: the matches of pair (k−1, k) (none for the first
     frame), the features of frame k−1 ``skipped`` by the correlator (template outside the frame),
     the streak records of frame k, the features detected in it (the model's; the processor does not
-    read them), ``counters`` (status registers as read; empty from the model) and the
-    ``search_offset`` (dx, dy) pair (k−1, k) was matched with."""
+    read them), ``counters`` (status registers as read; empty from the model), the
+    ``search_offset`` (dx, dy) pair (k−1, k) was matched with, and the Harris candidate
+    ``histogram`` of frame k (registers ``HARRIS_HIST_0..23``, ``docs/harris.md``; None when not
+    read)."""
 
     k: int
     matches: np.ndarray
@@ -48,6 +50,7 @@ class Frame:
     features: np.ndarray
     counters: dict = dataclasses.field(default_factory=dict)
     search_offset: tuple = (0, 0)
+    histogram: np.ndarray = None
 
 
 class Stream:
@@ -64,14 +67,14 @@ class Stream:
         (whose ``search_offset`` is that of the pair it closes)."""
         rgb = np.asarray(rgb, np.uint8)
         gray = rgb2gray(rgb)
-        feats = harris.features(gray, config.threshold)
+        feats, hist = harris.features_and_histogram(gray, config.threshold)
         if self._previous is None:
             pairs, skipped = np.zeros(0, matcher.PAIR_DTYPE), 0
         else:
             previous_gray, previous_feats = self._previous
             pairs, skipped = matcher.match(previous_gray, gray, previous_feats, offset=config.search_offset)
         recs = streaks(classify(rgb2hsv(rgb), config.table, config.enable))
-        frame = Frame(self.k, pairs, skipped, recs, feats, search_offset=tuple(config.search_offset))
+        frame = Frame(self.k, pairs, skipped, recs, feats, search_offset=tuple(config.search_offset), histogram=hist)
         self.k, self._previous = self.k + 1, (gray, feats)
         return frame
 
