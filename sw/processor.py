@@ -228,9 +228,10 @@ def process(frames, config=None, settings=None, backend="model", chunk=16, budge
     backend : str
         The sensor's backend (``"model"``, ``"icarus"``, ``"verilator"``).
     budget : heliovision.sw.budget.FeatureBudget, optional
-        Choose each frame's Harris threshold from the previous frame's feature count (the frames
-        then go to the sensor one at a time; an RTL backend sees each pair at the later frame's
-        threshold, the model at the thresholds each frame had).
+        Choose each frame's Harris threshold from the previous frame's candidate histogram, or its
+        feature count where the sensor reports no histogram or ``budget.histogram`` is False (the
+        frames then go to the sensor one at a time; an RTL backend sees each pair at the later
+        frame's threshold, the model at the thresholds each frame had).
 
     With ``settings.guided`` the frames also go to the sensor one at a time, each pair with the
     search offset the loop set after the pair before it, as a processor that writes SEARCH_OFFSET
@@ -267,9 +268,12 @@ def process(frames, config=None, settings=None, backend="model", chunk=16, budge
             given = ([previous] if previous is not None else []) + batch
             out = sensor.run(given, cfg, backend=backend).frames[len(given) - len(batch):]
         if budget is not None:
+            # The count and, when the sensor reports it (the model, or registers HARRIS_HIST_k as
+            # read), the candidate histogram of the frame: one frame then suffices to settle.
             last = out[-1]
             budget.update(len(last.features) if last.features is not None
-                          else last.counters.get("HARRIS_FRAME_FEATURES", budget.target))
+                          else last.counters.get("HARRIS_FRAME_FEATURES", budget.target),
+                          last.histogram if budget.histogram else None)
         results = []
         for f in out:
             f = dataclasses.replace(f, k=base)
