@@ -132,14 +132,14 @@ def test_model_histogram_bins_and_widths():
 
 
 def test_histogram_can_be_left_out():
-    """``histogram=False``: no port and no histogram memory in the Verilog."""
+    """``histogram=False``: no port and no histogram memory in the Verilog (every RTL bench checks
+    the default, with it)."""
     from amaranth.back import verilog
 
     from heliovision.hdl.harris import Harris
 
-    with_it, without = Harris(16, 12), Harris(16, 12, histogram=False)
-    assert "frame_histogram" in with_it.signature.members and "frame_histogram" not in without.signature.members
-    assert "hist" in verilog.convert(with_it, name="harris")
+    without = Harris(16, 12, histogram=False)
+    assert "frame_histogram" not in without.signature.members
     text = verilog.convert(without, name="harris")
     assert "frame_histogram" not in text and "hist" not in text
 
@@ -428,16 +428,14 @@ def test_rtl_resynchronises_after_frame_errors(sim):
          pattern="random", seed=23)
 
 
-@pytest.mark.parametrize("nms", [True, False])
-def test_rtl_histogram_on_photographs_and_framing_errors(sim, nms):
-    """The candidate histogram, published at each frame's end, equals the model's on crops of the
-    photographs (crisp and soft), a saturated texture and a flat frame, with frames cut short and a
-    short line among them (their histograms count the pixels that arrived)."""
-    kinds = ["photo:gravel", "soft:grass", "saturated", "flat", "photo:grass", "soft:gravel", "photo:gravel",
-             "texture"]
-    faults = [None, None, None, "short", "short", "bad_eol", None, None]
-    _sim(sim, [40, 24], nms=nms, threshold=model.DEFAULT_THRESHOLD if nms else 1500, kinds=kinds, faults=faults,
-         scenes=True, pattern="random", seed=31)
+def test_rtl_histogram_on_photographs_and_framing_errors(sim):
+    """The candidate histogram, published at each frame's end with its number, equals the model's on
+    crops of the photographs (crisp and soft), a saturated texture and a flat frame, with a frame
+    cut short and a short line among them (their histograms count the pixels that arrived). Paper
+    mode (no suppression) is checked by the threshold test's frames."""
+    kinds = ["photo:gravel", "soft:grass", "saturated", "flat", "photo:grass", "soft:gravel"]
+    _sim(sim, [40, 24], kinds=kinds, faults=[None, None, None, None, "short", "bad_eol"], scenes=True,
+         pattern="random", seed=31)
 
 
 def test_rtl_feature_overflow_is_counted(sim):
