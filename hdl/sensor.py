@@ -17,6 +17,7 @@ from heliovision.hdl.harris import Harris
 from heliovision.hdl.matcher import Matcher
 from heliovision.hdl.model.colour_class import MAX_CLASSES
 from heliovision.hdl.model.frame_store import slot_geometry
+from heliovision.hdl.pipeline import registered
 from heliovision.hdl.pixel import PixelLayout, RGBLayout, pixel_stream
 from heliovision.hdl.rank import RankTransform
 from heliovision.hdl.reframe import Reframer
@@ -145,11 +146,15 @@ class VisionSensor(wiring.Component):
         idle = Signal()
         waited = Signal(range(GATE_TIMEOUT + 1))
         self._gate_timeouts = Signal(32)
-        m.d.comb += idle.eq((self._done_frames["harris"] == entered) & (self._done_frames["colour"] == entered))
+        # The release weighs the counters of the cycle before (two 32-bit compares and the timeout's
+        # are registered): in the same cycle they would lie on the path from the gate into every
+        # core's input (timing). A sof waits one cycle more; the next sof is a frame away.
+        m.d.sync += idle.eq((self._done_frames["harris"] == entered) & (self._done_frames["colour"] == entered))
+        timed_out = registered(m, "timed_out", waited == GATE_TIMEOUT)
         sof = source.valid & source.payload.sof
         opened = Signal()                    # the sof on offer was released and waits to transfer
         release = Signal()
-        m.d.comb += release.eq(sof & ~opened & (idle | (waited == GATE_TIMEOUT)))
+        m.d.comb += release.eq(sof & ~opened & (idle | timed_out))
         with m.If(sof & ~opened & ~release):
             m.d.sync += waited.eq(waited + 1)
         with m.If(release):
@@ -209,9 +214,13 @@ class VisionSensor(wiring.Component):
                      matcher.search_dx.eq(bank.search_offset.bit_select(dx.lsb, dx.width)),
                      matcher.search_dy.eq(bank.search_offset.bit_select(dy.lsb, dy.width))]
         m.submodules.sram = sram = SRAMController(self.addr_bits)
-        connect(m, store.mem, sram.a.req)
+        # The requests reach the arbiter through slices: its grant, which weighs both ports' valid,
+        # would otherwise feed each port's ready back into the frame store's and the matcher's
+        # request logic in the same cycle (timing); a read's response comes a cycle later.
+        connect(m, _slice(m, "store_mem", store.mem), sram.a.req)
         m.d.comb += [sram.a.resp.ready.eq(1), sram.latency.eq(bank.control[4:7])]
-        connect(m, matcher.mem, sram.b)
+        connect(m, _slice(m, "matcher_mem", matcher.mem.req), sram.b.req)
+        connect(m, sram.b.resp, matcher.mem.resp)
         connect(m, sram.bus, wiring.flipped(self.sram))
         m.submodules.colour = colour = ColourPipeline(self.width, self.height)
         connect(m, _slice(m, "colour", rgb_fork.o1), colour.i)
