@@ -1,5 +1,5 @@
 """The open place-and-route flow (``tb/pnr.py``, ``make pnr``): per core of ``make pnr``'s default list
-(the ECP5's sensor is ``sensor_multiplier``), the best fmax over the seeds on an ECP5-85F speed 6 out
+(the ECP5's sensor is ``sensor_ecp5``), the best fmax over the seeds on an ECP5-85F speed 6 out
 of context, and the cells it uses.
 
 The group runs the flow for every core whose stored result in ``build/pnr/results.json`` was made from
