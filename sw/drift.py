@@ -12,9 +12,13 @@ them all gave 2.8 % rotation error where the gated pairs give 0.04 % (issue 13):
 - ``unrefinable``: the quadratic fit of :func:`heliovision.sw.subpixel.refine` has no minimum.
 
 The pairs left go to :func:`heliovision.sw.similarity.estimate_similarity` with their sub-pixel
-positions in frame k+1. :class:`Accumulator` composes the per-pair similarities into the camera's
-motion since frame 0 and sums the path lengths that the paper's Fig. 5 reports. :func:`guide_offset`
-turns a pair's similarity into the correlator's search offset for the next pair (guided search).
+positions in frame k+1. A consensus is then *verified* against every pair (:func:`support`): the
+features whose position the similarity predicts inside their search area must mostly have been
+found there, or the consensus is a chance agreement of wrong matches (a motion beyond the search
+area leaves every interior match wrong, and a few of them agree). :class:`Accumulator` composes the
+per-pair similarities into the camera's motion since frame 0 and sums the path lengths that the
+paper's Fig. 5 reports. :func:`guide_offset` turns a pair's similarity into the correlator's search
+offset for the next pair (guided search).
 """
 
 import dataclasses
@@ -45,6 +49,9 @@ class Settings:
     threshold : float
         RANSAC inlier distance in pixels (sub-pixel positions are good to about 0.1 px, so 1 px
         separates wrong matches sharply).
+    min_support : float
+        A consensus is invalid, "unsupported", when fewer than this share of the pairs whose
+        predicted position lies inside their search area were found there (:func:`support`).
     iterations : int
         RANSAC's maximum hypotheses.
     seed : int
@@ -55,6 +62,7 @@ class Settings:
     min_features: int = 8
     min_matches: int = 6
     threshold: float = 1.0
+    min_support: float = 0.4
     iterations: int = 500
     seed: int = 0
 
@@ -99,6 +107,28 @@ def gate(pairs, width, height, max_ratio=0.8, offset=(0, 0)):
     return Gated(x.astype(float), y.astype(float), x2, y2, code.astype(np.uint8))
 
 
+def support(similarity, pairs, width, height, offset=(0, 0)):
+    """How well a similarity explains the correlator's pairs: ``(found, expected)``.
+
+    ``expected`` counts the pairs whose feature the similarity moves, rounded to the nearest pixel,
+    strictly inside the template positions of its search area, where the correlator would have found
+    it were the motion true (on the area's edge the minimum may lie beyond); ``found`` those of them
+    whose match lies within one pixel of that position in x and in y. A true motion gives ``found``
+    close to ``expected`` (0.85 to 1.0 measured on soft photographs); a chance consensus of wrong
+    matches predicts many features inside their areas that were matched elsewhere
+    (0.07 to 0.17 measured, ``docs/processor.md``).
+    """
+    pairs = np.asarray(pairs, matcher.PAIR_DTYPE)
+    x, y = pairs["x"].astype(np.int64), pairs["y"].astype(np.int64)
+    pred = np.floor(similarity.apply(np.stack([x, y], -1).astype(float)) + 0.5).astype(np.int64)
+    sx, sy = matcher.search_origin(x, y, width, height, offset)
+    u, v = pred[:, 0] - matcher.T_OFF - sx, pred[:, 1] - matcher.T_OFF - sy
+    expected = (u >= 1) & (u <= matcher.NU - 2) & (v >= 1) & (v <= matcher.NV - 2)
+    near = (np.abs(pairs["x2"].astype(np.int64) - pred[:, 0]) <= 1) & (np.abs(pairs["y2"].astype(np.int64)
+                                                                            - pred[:, 1]) <= 1)
+    return int(np.count_nonzero(expected & near)), int(np.count_nonzero(expected))
+
+
 @dataclasses.dataclass(frozen=True)
 class PairResult:
     """The drift estimate of one frame pair ``k-1 → k``.
@@ -111,7 +141,7 @@ class PairResult:
         Whether ``similarity`` is an estimate.
     reason : str
         ``"ok"``, or why not: ``"too few features: ..."``, ``"too few matches: ..."`` (with the gate
-        counts), or RANSAC's reason.
+        counts), RANSAC's reason, or ``"unsupported: ..."`` (:func:`support`).
     similarity : Similarity or None
         Frame k-1 to frame k (:mod:`heliovision.sw.similarity` convention).
     features : int
@@ -124,6 +154,8 @@ class PairResult:
         RANSAC inliers among the ``ok`` pairs.
     rms_px : float or None
         RMS transfer error of the inliers.
+    support : tuple or None
+        ``(found, expected)`` of RANSAC's consensus (:func:`support`), None without one.
     search_offset : tuple
         The correlator's search offset (dx, dy) the pair was matched with.
     """
@@ -137,6 +169,7 @@ class PairResult:
     gates: dict
     inliers: int
     rms_px: float | None
+    support: tuple | None = None
     search_offset: tuple = (0, 0)
 
     def to_dict(self, width, height):
@@ -151,6 +184,7 @@ class PairResult:
             "dx": shift[0], "dy": shift[1],
             "features": self.features, "matches": self.matches, "used": self.gates["ok"],
             "gates": dict(self.gates), "inliers": self.inliers, "rms_px": self.rms_px,
+            "support": None if self.support is None else list(self.support),
             "search_offset": [int(v) for v in self.search_offset],
         }
 
@@ -209,8 +243,17 @@ def estimate_pair(k, pairs, features, width, height, settings=None, offset=(0, 0
     dst = np.stack([g.x2[used], g.y2[used]], -1)
     res = estimate_similarity(src, dst, threshold=settings.threshold, iterations=settings.iterations,
                               seed=settings.seed)
-    return PairResult(valid=res.valid, reason=res.reason, similarity=res.similarity,
-                      inliers=res.inlier_count, rms_px=res.rms_px if res.valid else None, **base)
+    if not res.valid:
+        return PairResult(valid=False, reason=res.reason, similarity=None, inliers=res.inlier_count,
+                          rms_px=None, **base)
+    found, expected = support(res.similarity, pairs, width, height, offset)
+    if found < settings.min_support * expected:
+        return PairResult(valid=False, reason=f"unsupported: {found} of the {expected} features predicted "
+                          f"inside their search area were found there, {settings.min_support:.0%} needed "
+                          f"(RANSAC's consensus: {res.inlier_count} of {counts['ok']})", similarity=None,
+                          inliers=res.inlier_count, rms_px=None, support=(found, expected), **base)
+    return PairResult(valid=True, reason=res.reason, similarity=res.similarity, inliers=res.inlier_count,
+                      rms_px=res.rms_px, support=(found, expected), **base)
 
 
 class Accumulator:

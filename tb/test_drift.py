@@ -137,6 +137,21 @@ def test_edge_gate_uses_the_offset_centre():
     assert drift.gate(p, W, H, offset=(0, 20)).gate[0] == drift.OK
 
 
+def test_support_counts_the_features_predicted_inside_their_areas():
+    """A feature at (100, 100) of a 320 × 240 frame is template position (28, 12) of its area's
+    57 × 25: a motion of 11 rows keeps it inside, 12 puts it on the edge (not expected: the
+    correlator's minimum there may lie beyond). Found: within one pixel in x and y of the prediction,
+    rounded halves up."""
+    p = np.zeros(3, matcher.PAIR_DTYPE)
+    p["x"], p["y"] = [100, 160, 100], [100, 100, 150]
+    p["x2"], p["y2"] = [100, 161, 102], [100, 101, 150]
+    assert drift.support(Similarity(1, 0, 0, 0), p, W, H) == (2, 3)         # 0 and (1, 1) off: found
+    assert drift.support(Similarity(1, 0, 1.5, 0), p, W, H) == (2, 3)       # 101.5 → 102
+    assert drift.support(Similarity(1, 0, 0, 11), p, W, H) == (0, 3)
+    assert drift.support(Similarity(1, 0, 0, 12), p, W, H) == (0, 0)
+    assert drift.support(Similarity(1, 0, 0, 12), p, W, H, offset=(0, 12)) == (0, 3)
+
+
 def test_guide_offset_rounds_and_clamps():
     assert drift.guide_offset(Similarity(1, 0, 2.5, -3.5), W, H) == (3, -3)        # halves up
     assert drift.guide_offset(Similarity(1, 0, -0.4, 19.6), W, H) == (0, 20)
@@ -165,8 +180,9 @@ def test_guided_search_tracks_20_px_per_frame():
     0.075 px).
 
     Without guidance, the interior features' true matches lie outside their areas: of the 8 pairs
-    only the first is right; RANSAC finds a consensus of 4 or 5 among the others' wrong matches
-    (they are reported valid), 24 to 38 px from the truth, so the accumulated motion is lost."""
+    only the first is right. RANSAC finds a consensus of 4 or 5 among the others' wrong matches, 24
+    to 38 px from the truth, which the support check rejects (measured: 7 to 17 % of the features
+    predicted inside their areas found there): invalid, "unsupported", never a wrong estimate."""
     want = (0.0, VERTICAL_PX)
     guided, plain = _vertical(True), _vertical(False)
     assert [p.search_offset for p in guided] == [(0, 0)] + [(0, 20)] * (VERTICAL_PAIRS - 1)
@@ -174,9 +190,11 @@ def test_guided_search_tracks_20_px_per_frame():
         assert p.valid and p.gates["ok"] > (80 if p.k > 1 else 20)
         got = drift.centre_shift(p.similarity, W, H)
         assert np.hypot(got[0] - want[0], got[1] - want[1]) < (0.05 if p.k > 1 else 0.1), (p.k, got)
-    errors = [np.hypot(*np.subtract(drift.centre_shift(p.similarity, W, H), want)) if p.valid else np.inf
-              for p in plain]
-    assert errors[0] < 0.1 and min(errors[1:]) > 5, errors
+    assert plain[0].valid and plain[0].support[0] == plain[0].support[1]
+    assert np.hypot(*np.subtract(drift.centre_shift(plain[0].similarity, W, H), want)) < 0.1
+    for p in plain[1:]:
+        assert not p.valid and p.reason.startswith("unsupported") and p.inliers >= 4, (p.k, p.reason)
+        assert p.support[0] < 0.25 * p.support[1], (p.k, p.support)
 
 
 @pytest.mark.parametrize("photo", images.PHOTOS)
