@@ -171,7 +171,8 @@ class Matcher(wiring.Component):
         with m.If(taking & (loaded | head_valid)):
             m.d.sync += [loaded.eq(1), head_valid.eq(0)]
         empty = ~head_valid & ~loaded & ~fetched & ~fifo.r_rdy
-        return SimpleNamespace(entry=head, valid=head_valid, fits=fits, sx=sx, sy=sy, taking=taking, empty=empty)
+        return SimpleNamespace(entry=head, valid=head_valid, loaded=loaded, fits=fits, sx=sx, sy=sy, taking=taking,
+                               empty=empty)
 
     def _collect(self, m):
         """Matches leave in dispatch order, one group after the other: the count of the pair's matches."""
@@ -194,10 +195,19 @@ class Matcher(wiring.Component):
         G, WPR = self.groups, self.words_per_row
         t_frame = Signal(16)
         t_base, s_base = Signal(self.addr_bits), Signal(self.addr_bits)
+        # The frame compares are registered: a 16-bit subtraction and compare in front of the SCAN
+        # decision would lie on one path with the group's busy flag and the SRAM slice's ready.
+        # `older`/`same` are the head's, computed as it is loaded (a pair taken reloads the head,
+        # after t_frame has its new value); `ended` weighs the buffer's frame count of the cycle
+        # before, with the new pair's frame when one is taken, so it can only be late.
         age = Signal(16)                             # head's frame minus the pair's, modulo 2¹⁶
         produced = Signal(16)                        # frames whose eof has arrived, minus the pair's
-        m.d.comb += [age.eq(head.entry.frame - t_frame), produced.eq(buf.in_frame - t_frame)]
-        older, same = age[15], age == 0
+        older, same, ended = Signal(), Signal(), Signal()
+        m.d.comb += [age.eq(head.entry.frame - t_frame),
+                     produced.eq(buf.in_frame - Mux(head.taking, self.pair.payload.template_frame, t_frame))]
+        with m.If(head.loaded):
+            m.d.sync += [older.eq(age[15]), same.eq(age == 0)]
+        m.d.sync += ended.eq((produced != 0) & ~produced[15])
         x, y = head.entry.x, head.entry.y
 
         nxt = Signal(range(max(G, 2)))               # group the next feature goes to (1 bit at least)
@@ -238,7 +248,7 @@ class Matcher(wiring.Component):
                     m.d.sync += [job.x.eq(x), job.y.eq(y), job.sx.eq(head.sx), job.sy.eq(head.sy),
                                  in_search.eq(0), row.eq(0), word.eq(0)]
                     m.next = "START"
-                with m.Elif((head.valid & ~older & ~same) | (head.empty & (produced != 0) & ~produced[15])):
+                with m.Elif((head.valid & ~older & ~same) | (head.empty & ended)):
                     m.next = "DRAIN"
             # The first template and search rows' addresses from the registered job, the products in
             # START and the sums in ADDRESS: a multiply and its adds do not fit one cycle, nor one with
