@@ -93,11 +93,16 @@ class WindowGenerator(wiring.Component):
         p_last = Signal(self.shape)
         x_last = Signal(range(W))
 
+        # k's compares, registered as k steps: a 19-bit compare in front of `step` lay on one path
+        # with the input's valid and every register that `step` enables.
+        k_start, k_pixels = Signal(init=1), Signal(init=1)      # k == 0, k < npix
+        k_out, k_last = Signal(init=L == 0), Signal(init=steps == 1)   # k >= L, k == steps - 1
+
         i, o = self.i, self.o
         px = i.payload
         out_free = ~o.valid | o.ready
-        consume = (k < npix) & ~poison
-        f = FramingCheck(m, i, W, active=consume, at_start=k == 0, column=ix, status=self, stuck=poison)
+        consume = k_pixels & ~poison
+        f = FramingCheck(m, i, W, active=consume, at_start=k_start, column=ix, status=self, stuck=poison)
         good = f.good
         step = Signal()
         m.d.comb += [
@@ -117,11 +122,12 @@ class WindowGenerator(wiring.Component):
         column = [rd.data[r] for r in range(n - 1)] + [p_last]
         taps = o.payload.taps
         with m.If(step):
-            m.d.sync += [have_prev.eq(good), p_last.eq(px.data), x_last.eq(ix), k.eq(k + 1)]
+            m.d.sync += [have_prev.eq(good), p_last.eq(px.data), x_last.eq(ix), k.eq(k + 1), k_start.eq(0),
+                         k_pixels.eq(k + 1 < npix), k_out.eq(k + 1 >= L), k_last.eq(k + 1 == steps - 1)]
             for r in range(n):
                 m.d.sync += [taps[r][c].eq(taps[r][c + 1]) for c in range(n - 1)]
                 m.d.sync += taps[r][n - 1].eq(column[r])
-            with m.If(k >= L):
+            with m.If(k_out):
                 inside = ((ox >= h) & (ox < W - h) & (oy >= h) & (oy < H - h)
                           & ~(poison & ~have_prev))
                 m.d.sync += [
@@ -134,8 +140,9 @@ class WindowGenerator(wiring.Component):
                     m.d.sync += [ox.eq(0), oy.eq(oy + 1)]
             with m.Else():
                 m.d.sync += o.valid.eq(0)
-            with m.If(k == steps - 1):
-                m.d.sync += [k.eq(0), ix.eq(0), oy.eq(0), poison.eq(0),
+            with m.If(k_last):
+                m.d.sync += [k.eq(0), k_start.eq(1), k_pixels.eq(1), k_out.eq(L == 0), k_last.eq(steps == 1),
+                             ix.eq(0), oy.eq(0), poison.eq(0),
                              self.frames.eq(self.frames + 1)]
         with m.Elif(o.ready):
             m.d.sync += o.valid.eq(0)
