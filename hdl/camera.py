@@ -3,7 +3,7 @@
 Spec: ``docs/camera.md``; model: ``hdl/model/camera.py``.
 """
 
-from amaranth import Module, Signal
+from amaranth import Module, Mux, Signal
 from amaranth.lib import cdc, wiring
 from amaranth.lib.fifo import AsyncFIFO
 from amaranth.lib.wiring import In, Out
@@ -126,7 +126,9 @@ class CameraIngress(wiring.Component):
             base = Signal(32, name=f"{name}_base")
             with m.If(self.clear):
                 m.d.sync += base.eq(value)
-            m.d.comb += getattr(self, name).eq(value - base)
+            # Registered: the 32-bit subtraction fed the register bank's read multiplexer and the
+            # sensor's fault detection in one cycle (timing).
+            m.d.sync += getattr(self, name).eq(Mux(self.clear, 0, value - base))
             if name == "lost":
                 last = Signal(32)
                 m.d.sync += last.eq(value)

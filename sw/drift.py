@@ -124,8 +124,8 @@ def support(similarity, pairs, width, height, offset=(0, 0)):
     sx, sy = matcher.search_origin(x, y, width, height, offset)
     u, v = pred[:, 0] - matcher.T_OFF - sx, pred[:, 1] - matcher.T_OFF - sy
     expected = (u >= 1) & (u <= matcher.NU - 2) & (v >= 1) & (v <= matcher.NV - 2)
-    near = (np.abs(pairs["x2"].astype(np.int64) - pred[:, 0]) <= 1) & (np.abs(pairs["y2"].astype(np.int64)
-                                                                            - pred[:, 1]) <= 1)
+    x2, y2 = pairs["x2"].astype(np.int64), pairs["y2"].astype(np.int64)
+    near = (np.abs(x2 - pred[:, 0]) <= 1) & (np.abs(y2 - pred[:, 1]) <= 1)
     return int(np.count_nonzero(expected & near)), int(np.count_nonzero(expected))
 
 
