@@ -137,6 +137,9 @@ def test_default_pnr_targets_leave_out_the_unroutable_sensor(monkeypatch, capsys
     """The ECP5's sensor squares with multipliers; the default one is run only when named."""
     known = pnr.targets()
     assert known["sensor_ecp5"]().squares == "ecp5_dsp" and known["sensor"]().squares == "table"
+    assert known["sensor_1group"]().groups == 1 and "sensor_1group" not in pnr.default_targets()
+    classic, plain = (pnr.synth_script(n, "a.v", "a.json", "a.stat") for n in ("sensor_1group", "harris"))
+    assert "abc -lut 4" in classic and "-run map_cells:" in classic and "abc" not in plain
 
     def missing(name):
         raise synth.FlowError(f"{name} not found")
