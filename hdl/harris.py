@@ -216,10 +216,16 @@ class HarrisSuppress(wiring.Component):
             m.d.sync += [self.frame_features.eq(count), count.eq(0)]
         if self.histogram:
             self._histogram(m, step & s1.candidate, s1.bin, step & s1.eof)
-        # The FIFO's block-RAM output is registered before it leaves the detector (timing: in the
-        # sensor its consumer is far from it), and the consumer's ready ends at that register.
+        # The FIFO's block-RAM output is registered twice before it leaves the detector (timing: the
+        # RAM's output is slow, 5.8 ns from the clock on the ECP5, and in the sensor the consumer is
+        # far from it). First a register with nothing in front of its data but the RAM, which can be
+        # placed beside it, then a slice, at which the consumer's ready ends.
+        ram_out = Signal(FeatureRecord())
+        ram_valid = Signal()
         m.submodules.features_out = out = SkidBuffer(FeatureRecord())
-        connect(m, fifo.r_stream, out.i)
+        m.d.comb += [fifo.r_en.eq(~ram_valid | out.i.ready), out.i.valid.eq(ram_valid), out.i.payload.eq(ram_out)]
+        with m.If(fifo.r_en):
+            m.d.sync += [ram_out.eq(fifo.r_data), ram_valid.eq(fifo.r_rdy)]
         connect(m, out.o, wiring.flipped(self.features))
         return m
 
@@ -242,7 +248,9 @@ class HarrisSuppress(wiring.Component):
         assert spec.BORDER * (self.width + 1) >= half, "the sweep would meet the next frame's candidates"
         sweep = Signal(range(half + 1), init=0)             # half: idle; from reset, a clearing sweep
         publish = Signal()                                  # the sweep copies to frame_histogram
-        sweeping = sweep != half
+        # sweep != half, kept as a register: the compare selected the memories' address and data on the
+        # detector's slowest path (the count's read, increment and write in one cycle)
+        sweeping = Signal(init=1)
         total = Signal(spec.HIST_BITS)                      # the candidate's bin's count, plus one
         # Frames completed, modulo 256: each published bin carries the frame it counts, so that a
         # reader who reads the bins one by one can tell a histogram that changed while it read.
@@ -257,12 +265,14 @@ class HarrisSuppress(wiring.Component):
         m.d.comb += total.eq(Mux(bin_[0], ports[1].data, ports[0].data) + 1)
         with m.If(sweeping):
             m.d.sync += sweep.eq(sweep + 1)
+            with m.If(sweep == half - 1):
+                m.d.sync += sweeping.eq(0)
         for k in range(bins):                               # an enable per published pair of counts
             with m.If(publish & (sweep == k // 2)):
                 m.d.sync += [self.frame_histogram[k].count.eq(ports[k % 2].data),
                              self.frame_histogram[k].frame.eq(completed)]
         with m.If(eof):
-            m.d.sync += [sweep.eq(0), publish.eq(1), completed.eq(completed + 1)]
+            m.d.sync += [sweep.eq(0), sweeping.eq(1), publish.eq(1), completed.eq(completed + 1)]
 
 
 def hist_bin(m, code):
