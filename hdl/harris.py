@@ -197,8 +197,15 @@ class HarrisSuppress(wiring.Component):
         m.d.comb += eof_blocked.eq(p.valid_at(s1) & s1.eof & crowded)
         p.output(data=s1.strength, sof=s1.sof, eol=s1.eol)
 
-        # Keep the last FIFO entry for the end-of-frame record.
-        room = fifo.w_level < self.fifo_depth - 1
+        # Keep the last FIFO entry for the end-of-frame record: room is w_level < depth − 1, kept as a
+        # register from the level and this cycle's write and read (exact; the compare on the level
+        # decided the write enable, which moves the level, in one cycle: the 1-group sensor's worst
+        # path).
+        D = self.fifo_depth
+        room = Signal(init=1)
+        inc, dec = fifo.w_en & fifo.w_rdy, fifo.r_en & fifo.r_rdy
+        m.d.sync += room.eq(Mux(inc & ~dec, fifo.w_level < D - 2,
+                                Mux(dec & ~inc, fifo.w_level < D, fifo.w_level < D - 1)))
         step = p.en & p.valid_at(s1)
         record = Signal(FeatureRecord())
         m.d.comb += [
