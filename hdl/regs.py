@@ -41,10 +41,20 @@ MATCH_WORDS = -(-(10 + 9 + 10 + 9 + SSD_BITS * (2 + len(NEIGHBOURS))) // 32)
 
 @dataclasses.dataclass(frozen=True)
 class Field:
+    """Bits ``lsb`` … ``lsb + width − 1`` of a register."""
+
     name: str
     lsb: int
     width: int
     doc: str
+
+    def get(self, word):
+        """The field's value in register value ``word``."""
+        return word >> self.lsb & ((1 << self.width) - 1)
+
+    def put(self, value):
+        """``value`` (two's complement if negative) in the field's bits of a register value."""
+        return (value & ((1 << self.width) - 1)) << self.lsb
 
 
 @dataclasses.dataclass(frozen=True)

@@ -67,7 +67,7 @@ class VisionSensor(wiring.Component):
     tap_fifo : int
         Pixels of the image tap's FIFO.
     histogram : bool
-        Harris's candidate histogram (default), read in ``HARRIS_HIST_0..23`` (``docs/harris.md``);
+        Harris's candidate histogram (default), read in ``HARRIS_HIST_0..30`` (``docs/harris.md``);
         False leaves it out of the detector, and those registers read 0.
 
     Attributes

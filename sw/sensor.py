@@ -248,7 +248,7 @@ def offset_word(dx, dy):
     from heliovision.hdl.regs import BY_NAME
 
     fx, fy = BY_NAME["SEARCH_OFFSET"].fields
-    return (dx & ((1 << fx.width) - 1)) << fx.lsb | (dy & ((1 << fy.width) - 1)) << fy.lsb
+    return fx.put(dx) | fy.put(dy)
 
 
 def served(reads, n_frames, width, height):
@@ -323,10 +323,10 @@ def histogram(counters):
     if not all(n in counters for n in names):
         return None
     count, frame = BY_NAME[names[0]].fields
-    frames = {counters[n] >> frame.lsb & ((1 << frame.width) - 1) for n in names}
+    frames = {frame.get(counters[n]) for n in names}
     if len(frames) != 1:
         return None
-    return frames.pop(), np.array([counters[n] >> count.lsb & ((1 << count.width) - 1) for n in names], np.int64)
+    return frames.pop(), np.array([count.get(counters[n]) for n in names], np.int64)
 
 
 def _frame_of(tag, near, n_frames):

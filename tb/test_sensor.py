@@ -275,7 +275,8 @@ async def _run(dut):
                        "MATCH_LOST": 0, "STREAK_LOST": 0, "HARRIS_FRAME_FEATURES": len(expected[-1].features)})
     # The last frame's Harris candidate histogram (it is clean in both scenarios), read as registers:
     # each bin's count and the frame's number (the n-th the detector completed).
-    status.update({f"HARRIS_HIST_{b}": int(v) | n << 24 for b, v in enumerate(expected[-1].histogram)})
+    count, frame = regs.BY_NAME["HARRIS_HIST_0"].fields
+    status.update({f"HARRIS_HIST_{b}": count.put(int(v)) | frame.put(n) for b, v in enumerate(expected[-1].histogram)})
     assert sum(expected[-1].histogram) > len(expected[-1].features), "the histogram must see more than features"
     for name, value in status.items():
         compare_values(name, value, await cpu.read1(name))

@@ -40,7 +40,7 @@ class Frame:
     the streak records of frame k, the features detected in it (the model's; the processor does not
     read them), ``counters`` (status registers as read; empty from the model), the
     ``search_offset`` (dx, dy) pair (k−1, k) was matched with, and the Harris candidate
-    ``histogram`` of frame k (registers ``HARRIS_HIST_0..23``, ``docs/harris.md``; None when not
+    ``histogram`` of frame k (registers ``HARRIS_HIST_0..30``, ``docs/harris.md``; None when not
     read)."""
 
     k: int
