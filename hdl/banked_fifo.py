@@ -39,7 +39,7 @@ class BankedFIFO(wiring.Component):
     r_en, r_rdy :
         Read: an entry is taken in a cycle with ``r_en & r_rdy``.
     r_data : Out(width)
-        The entry taken in the cycle before (it holds until the next take).
+        From the cycle after a take, the entry taken; it holds until the next take.
     level : Out(range(depth + 1))
         Entries held.
     """
@@ -73,9 +73,10 @@ class BankedFIFO(wiring.Component):
             self.r_data.eq(Cat(*copies).word_select(taken, self.width)),
         ]
         for j, bank in enumerate(banks):
-            m.d.comb += [bank.w_data.eq(self.w_data), bank.w_en.eq(write & (w_sel == j)),
-                         bank.r_en.eq(read & (r_sel == j))]
-            m.d.sync += copies[j].eq(bank.r_data)        # nothing between the block RAM and this
+            take = read & (r_sel == j)
+            m.d.comb += [bank.w_data.eq(self.w_data), bank.w_en.eq(write & (w_sel == j)), bank.r_en.eq(take)]
+            with m.If(take):                             # nothing between the block RAM and this but its enable
+                m.d.sync += copies[j].eq(bank.r_data)
         m.d.sync += self.level.eq(self.level + write - read)
         with m.If(write):
             m.d.sync += w_sel.eq(Mux(w_sel == B - 1, 0, w_sel + 1))

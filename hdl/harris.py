@@ -9,10 +9,10 @@ import operator
 
 from amaranth import Cat, Const, Module, Mux, Signal, signed
 from amaranth.lib import data, stream, wiring
-from amaranth.lib.fifo import SyncFIFOBuffered
 from amaranth.lib.memory import Memory
 from amaranth.lib.wiring import In, Out, connect
 
+from heliovision.hdl.banked_fifo import BankedFIFO
 from heliovision.hdl.limits import MAX_HEIGHT, MAX_WIDTH
 from heliovision.hdl.model import harris as spec
 from heliovision.hdl.pipeline import Pipeline, registered
@@ -170,7 +170,7 @@ class HarrisSuppress(wiring.Component):
     def elaborate(self, platform):
         m = Module()
         W, H, B = self.width, self.height, spec.BORDER
-        m.submodules.fifo = fifo = SyncFIFOBuffered(width=FeatureRecord().size, depth=self.fifo_depth)
+        m.submodules.fifo = fifo = BankedFIFO(width=FeatureRecord().size, depth=self.fifo_depth)
         # The end-of-frame record is never dropped: the pipeline waits for room for it.
         eof_blocked = Signal()
         p = Pipeline(m, self.i, self.response, hold=eof_blocked)
@@ -193,7 +193,7 @@ class HarrisSuppress(wiring.Component):
         # grows by one a cycle at most, so below depth − 2 then, the FIFO has room now. The stall of
         # the whole detector then starts at a register, not at the FIFO's level compare (timing);
         # the record waits for two free entries, not one.
-        crowded = registered(m, "eof_crowded", fifo.w_level >= self.fifo_depth - 2)
+        crowded = registered(m, "eof_crowded", fifo.level >= self.fifo_depth - 2)
         m.d.comb += eof_blocked.eq(p.valid_at(s1) & s1.eof & crowded)
         p.output(data=s1.strength, sof=s1.sof, eol=s1.eol)
 
@@ -204,8 +204,8 @@ class HarrisSuppress(wiring.Component):
         D = self.fifo_depth
         room = Signal(init=1)
         inc, dec = fifo.w_en & fifo.w_rdy, fifo.r_en & fifo.r_rdy
-        m.d.sync += room.eq(Mux(inc & ~dec, fifo.w_level < D - 2,
-                                Mux(dec & ~inc, fifo.w_level < D, fifo.w_level < D - 1)))
+        m.d.sync += room.eq(Mux(inc & ~dec, fifo.level < D - 2,
+                                Mux(dec & ~inc, fifo.level < D, fifo.level < D - 1)))
         step = p.en & p.valid_at(s1)
         record = Signal(FeatureRecord())
         m.d.comb += [
@@ -225,14 +225,14 @@ class HarrisSuppress(wiring.Component):
             self._histogram(m, step & s1.candidate, s1.bin, step & s1.eof)
         # The FIFO's block-RAM output is registered twice before it leaves the detector (timing: the
         # RAM's output is slow, 5.8 ns from the clock on the ECP5, and in the sensor the consumer is
-        # far from it). First a register with nothing in front of its data but the RAM, which can be
-        # placed beside it, then a slice, at which the consumer's ready ends.
-        ram_out = Signal(FeatureRecord())
+        # far from it). First in the banked FIFO, a register per block RAM with nothing between them
+        # (a FIFO of one memory stacks its RAMs in depth and multiplexes their outputs before any
+        # register), then a slice, at which the consumer's ready ends.
         ram_valid = Signal()
         m.submodules.features_out = out = SkidBuffer(FeatureRecord())
-        m.d.comb += [fifo.r_en.eq(~ram_valid | out.i.ready), out.i.valid.eq(ram_valid), out.i.payload.eq(ram_out)]
+        m.d.comb += [fifo.r_en.eq(~ram_valid | out.i.ready), out.i.valid.eq(ram_valid), out.i.payload.eq(fifo.r_data)]
         with m.If(fifo.r_en):
-            m.d.sync += [ram_out.eq(fifo.r_data), ram_valid.eq(fifo.r_rdy)]
+            m.d.sync += ram_valid.eq(fifo.r_rdy)
         connect(m, out.o, wiring.flipped(self.features))
         return m
 

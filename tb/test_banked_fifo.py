@@ -22,7 +22,7 @@ async def _run(dut):
     dut.rst.value = 1
     await ClockCycles(dut.clk, 3)
     dut.rst.value = 0
-    queue, taken, written, full_seen = [], None, 0, 0
+    queue, held, written, full_seen = [], None, 0, 0
     for cycle in range(cfg["cycles"]):
         # Phases: fill (writes mostly), drain (reads mostly), then both at random.
         phase = (cycle // 200) % 3
@@ -33,11 +33,12 @@ async def _run(dut):
         # The values before this edge (what the core sampled).
         compare_values(f"level, cycle {cycle}", len(queue), int(dut.level.value))
         compare_values(f"w_rdy, cycle {cycle}", int(len(queue) < depth), int(dut.w_rdy.value))
-        if taken is not None:
-            compare_values(f"r_data after the take of cycle {cycle - 1}", taken, int(dut.r_data.value))
+        if held is not None:
+            compare_values(f"r_data in cycle {cycle}, since the last take", held, int(dut.r_data.value))
         r_rdy = int(dut.r_rdy.value)
         assert not r_rdy or queue, f"cycle {cycle}: r_rdy with the FIFO empty"
         taken = queue.pop(0) if r_en and r_rdy else None
+        held = held if taken is None else taken
         if w_en and len(queue) + (taken is not None) < depth:
             queue.append(data)
             written += 1
