@@ -9,6 +9,7 @@ from amaranth.utils import ceil_log2
 from heliovision.hdl.model.colour_class import MAX_CLASSES
 from heliovision.hdl.pipeline import registered
 from heliovision.hdl.pixel import check_geometry, pixel_stream
+from heliovision.hdl.skid import SkidBuffer
 
 
 class StreakLayout(data.StructLayout):
@@ -186,12 +187,16 @@ def find_streaks(m, i, o, status, width, height, depth):
                 o.payload.last.eq(Mux(j < C, held.x - 1, held.x)),
                 rem.eq(rem & ~(Const(1, 2 * C) << j)),
             ]
+    # The FIFO head reaches the serialiser through a register slice: the load decision, which
+    # weighs the held event's records, would otherwise run on into the FIFO's read enable and its
+    # level counter in the same cycle (timing: the 1-group sensor's worst path).
+    m.submodules.event_head = head = SkidBuffer(layout)
+    m.d.comb += [head.i.valid.eq(fifo.r_rdy), head.i.payload.eq(fifo.r_data), fifo.r_en.eq(head.i.ready)]
     single = (rem & (rem - 1)) == 0
-    load = wire("load", fifo.r_rdy & (~busy | (out_free & single)))
-    view = data.View(layout, fifo.r_data)
-    m.d.comb += fifo.r_en.eq(load)
+    load = wire("load", head.o.valid & (~busy | (out_free & single)))
+    m.d.comb += head.o.ready.eq(load)
     with m.If(load):
-        m.d.sync += [held.eq(fifo.r_data), rem.eq(Cat(view.prev, view.here))]
+        m.d.sync += [held.eq(head.o.payload), rem.eq(Cat(head.o.payload.prev, head.o.payload.here))]
 
 
 def _account(m, status, acc, **events):
