@@ -13,7 +13,7 @@ from heliovision.hdl.banked_fifo import BankedFIFO
 from heliovision.hdl.frame_store import PairLayout
 from heliovision.hdl.harris import FeatureRecord
 from heliovision.hdl.model.frame_store import slot_geometry
-from heliovision.hdl.model.matcher import OFFSET_X_BITS, OFFSET_Y_BITS, SH, SW, T_OFF, T
+from heliovision.hdl.model.matcher import LINEAR_BITS, LINEAR_FRAC, OFFSET_X_BITS, OFFSET_Y_BITS, SH, SW, T_OFF, T
 from heliovision.hdl.pixel import check_geometry
 from heliovision.hdl.sram import ADDR_BITS, client_port
 from heliovision.hdl.ssd_group import TEMPLATE_WORDS, WORDS_PER_ROW, JobLayout, MatchLayout, SSDGroup
@@ -66,6 +66,9 @@ class Matcher(wiring.Component):
     search_dx, search_dy : In(signed(11)), In(signed(10))
         Search offset (guided search, ``docs/matcher.md``): sampled when a pair is taken, and used
         for every feature of that pair.
+    search_p, search_q : In(signed(16))
+        The offset's linear part, in units of 2⁻¹⁵, sampled with it: a feature at (u, v) from the
+        frame's centre is moved by (p·u − q·v, q·u + p·v) more.
     pair_done : Out(1)
         Pulse: the pair taken last is finished; the frame store may reuse its slots.
     mem : Out(client_port())
@@ -99,6 +102,7 @@ class Matcher(wiring.Component):
             "features": In(stream.Signature(FeatureRecord())),
             "pair": In(stream.Signature(PairLayout(addr_bits))), "pair_done": Out(1),
             "search_dx": In(signed(OFFSET_X_BITS)), "search_dy": In(signed(OFFSET_Y_BITS)),
+            "search_p": In(signed(LINEAR_BITS)), "search_q": In(signed(LINEAR_BITS)),
             "mem": Out(client_port(addr_bits)),
             "matches": Out(stream.Signature(MatchLayout())), "done": Out(1),
             "template_frame": Out(16), "frame_matches": Out(16),
@@ -133,11 +137,13 @@ class Matcher(wiring.Component):
     def _head(self, m, buf):
         """The head feature out of the buffer, with its template test and search-area corner.
 
-        The head feature is taken out of the buffer into registers (`loaded`), its template test
-        and search-area corner computed from them in the next cycle (`head_valid`), and the buffer
-        is read again only once the head is used: no decision of SCAN feeds the buffer's read logic,
-        and no arithmetic follows the buffer's block-RAM output, in the same cycle: the buffer
-        gives an entry the cycle after it is taken (`fetched`), from registers (timing).
+        The head feature is taken out of the buffer into registers (`loaded`), moved by the linear
+        part of its offset in two registered steps (`turned`: the four products; `moved`: their
+        rounded sums added to x and y), and its template test and search-area corner computed in the
+        next cycle (`head_valid`); the buffer is read again only once the head is used: no decision
+        of SCAN feeds the buffer's read logic, and no arithmetic follows the buffer's block-RAM
+        output, in the same cycle: the buffer gives an entry the cycle after it is taken
+        (`fetched`), from registers (timing).
         """
         W, H, fifo = self.width, self.height, buf.fifo
         # The pair's search offset as clamp bounds, registered when the pair is taken:
@@ -146,31 +152,44 @@ class Matcher(wiring.Component):
         # no adder in front of the clamp (timing).
         lo_x, hi_x = Signal(signed(12), init=SW // 2), Signal(signed(12), init=W - SW // 2)
         lo_y, hi_y = Signal(signed(11), init=SH // 2), Signal(signed(11), init=H - SH // 2)
+        p, q = Signal(signed(LINEAR_BITS)), Signal(signed(LINEAR_BITS))
         taking = Signal()                            # a pair is taken in this cycle
         with m.If(taking):
             m.d.sync += [lo_x.eq(SW // 2 - self.search_dx), hi_x.eq(W - SW // 2 - self.search_dx),
-                         lo_y.eq(SH // 2 - self.search_dy), hi_y.eq(H - SH // 2 - self.search_dy)]
+                         lo_y.eq(SH // 2 - self.search_dy), hi_y.eq(H - SH // 2 - self.search_dy),
+                         p.eq(self.search_p), q.eq(self.search_q)]
 
-        head, loaded, head_valid = Signal(BufferEntry()), Signal(), Signal()
+        head, loaded, turned, moved, head_valid = Signal(BufferEntry()), Signal(), Signal(), Signal(), Signal()
         fetched = Signal()
         fits, sx, sy = Signal(), Signal(10), Signal(9)
-        m.d.comb += fifo.r_en.eq(~head_valid & ~loaded & ~fetched)
+        busy = loaded | turned | moved | head_valid
+        m.d.comb += fifo.r_en.eq(~busy & ~fetched)
         m.d.sync += fetched.eq(fifo.r_en & fifo.r_rdy)
+        u, v = Signal(signed(11)), Signal(signed(10))            # the head's position from the centre
+        entry = data.View(BufferEntry(), fifo.r_data)
         with m.If(fetched):
-            m.d.sync += [head.eq(fifo.r_data), loaded.eq(1)]
+            m.d.sync += [head.eq(fifo.r_data), loaded.eq(1), u.eq(entry.x - (W >> 1)), v.eq(entry.y - (H >> 1))]
+        x, y = head.x, head.y
+        pu, qv, qu, pv = (Signal(signed(LINEAR_BITS + 11), name=n) for n in ("pu", "qv", "qu", "pv"))
+        mx, my = Signal(signed(13)), Signal(signed(12))          # the feature moved by the linear part
         with m.If(loaded):
-            x, y = head.x, head.y
+            m.d.sync += [loaded.eq(0), turned.eq(1), pu.eq(p * u), qv.eq(q * v), qu.eq(q * u), pv.eq(p * v)]
+        half = 1 << (LINEAR_FRAC - 1)
+        with m.If(turned):
+            m.d.sync += [turned.eq(0), moved.eq(1),
+                         mx.eq(x + ((pu - qv + half) >> LINEAR_FRAC)), my.eq(y + ((qu + pv + half) >> LINEAR_FRAC))]
+        with m.If(moved):
             m.d.sync += [
-                loaded.eq(0), head_valid.eq(1),
+                moved.eq(0), head_valid.eq(1),
                 fits.eq((x >= T_OFF) & (x + T - T_OFF <= W) & (y >= T_OFF) & (y + T - T_OFF <= H)),
-                sx.eq(Mux(x < lo_x, 0, Mux(x > hi_x, W - SW, x - lo_x))[:10] & ~3),
-                sy.eq(Mux(y < lo_y, 0, Mux(y > hi_y, H - SH, y - lo_y))[:9]),
+                sx.eq(Mux(mx < lo_x, 0, Mux(mx > hi_x, W - SW, mx - lo_x))[:10] & ~3),
+                sy.eq(Mux(my < lo_y, 0, Mux(my > hi_y, H - SH, my - lo_y))[:9]),
             ]
         # A head loaded before its pair was taken has its corner from the previous pair's offset:
-        # taking a pair sends it through the head stage again (one cycle per pair, none per feature).
-        with m.If(taking & (loaded | head_valid)):
-            m.d.sync += [loaded.eq(1), head_valid.eq(0)]
-        empty = ~head_valid & ~loaded & ~fetched & ~fifo.r_rdy
+        # taking a pair sends it through the head stage again (three cycles per pair, none per feature).
+        with m.If(taking & busy):
+            m.d.sync += [loaded.eq(1), turned.eq(0), moved.eq(0), head_valid.eq(0)]
+        empty = ~busy & ~fetched & ~fifo.r_rdy
         return SimpleNamespace(entry=head, valid=head_valid, loaded=loaded, fits=fits, sx=sx, sy=sy, taking=taking,
                                empty=empty)
 

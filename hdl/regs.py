@@ -17,6 +17,8 @@ import dataclasses
 from heliovision.hdl.model.colour_class import MAX_CLASSES
 from heliovision.hdl.model.harris import CODE_MAX, DEFAULT_THRESHOLD, HIST_BINS, HIST_BITS, HIST_FRAME_BITS, hist_floor
 from heliovision.hdl.model.matcher import (
+    LINEAR_BITS,
+    LINEAR_RANGE,
     NEIGHBOURS,
     OFFSET_X_BITS,
     OFFSET_X_RANGE,
@@ -31,7 +33,8 @@ TAP_SOURCES = ("gray", "hsv", "mask", "rank", "harris")
 #: Interrupt causes in IRQ_PENDING (bits 0 up).
 IRQ_CAUSES = 5
 SENSOR_ID = 0x48564953          # "HVIS"
-VERSION = 0x00010200            # 1.2.0 (1.1: SEARCH_OFFSET, 1.2: HARRIS_HIST_k): major, minor, patch bytes
+#: 1.3.0 (1.1: SEARCH_OFFSET, 1.2: HARRIS_HIST_k, 1.3: SEARCH_LINEAR): major, minor, patch bytes.
+VERSION = 0x00010300
 #: Byte offset of HARRIS_HIST_0; HARRIS_HIST_k follows at 4k (the Harris candidate histogram).
 HARRIS_HIST_BASE = 0x200
 #: A match record (``MatchLayout``: x, y, x2, y2, then ssd, second and the neighbours) in 32-bit
@@ -157,6 +160,13 @@ def _registers():
                          *OFFSET_X_RANGE)),
                      Field("DY", 16, OFFSET_Y_BITS, "vertical offset, two's complement, {}..{}".format(
                          *OFFSET_Y_RANGE)))),
+        Register("SEARCH_LINEAR", 0x05C, "rw", "the search offset's linear part (docs/matcher.md): a feature at "
+                 "(u, v) from the frame's centre is moved by (P*u - Q*v, Q*u + P*v) / 2^15 more, rounded half up "
+                 "(sampled with SEARCH_OFFSET)", (
+                     Field("P", 0, LINEAR_BITS, "scale - 1 (a * cos(turn) - 1 of the similarity), units of 2^-15, "
+                           "two's complement, {}..{}".format(*LINEAR_RANGE)),
+                     Field("Q", 16, LINEAR_BITS, "a * sin(turn), units of 2^-15, two's complement, {}..{}".format(
+                         *LINEAR_RANGE)))),
     ]
     for k in range(MAX_CLASSES):
         base = 0x080 + 8 * k

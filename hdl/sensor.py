@@ -209,10 +209,10 @@ class VisionSensor(wiring.Component):
         connect(m, store.pair, matcher.pair)
         # The matcher samples the offset as it takes a pair, not at the frame gate: a processor that
         # writes it after the MATCHES of pair (k-2, k-1), while frame k is stored, guides pair (k-1, k).
-        dx, dy = regs.BY_NAME["SEARCH_OFFSET"].fields
-        m.d.comb += [store.pair_done.eq(matcher.pair_done),
-                     matcher.search_dx.eq(bank.search_offset.bit_select(dx.lsb, dx.width)),
-                     matcher.search_dy.eq(bank.search_offset.bit_select(dy.lsb, dy.width))]
+        m.d.comb += store.pair_done.eq(matcher.pair_done)
+        for reg, ports in (("SEARCH_OFFSET", ("search_dx", "search_dy")), ("SEARCH_LINEAR", ("search_p", "search_q"))):
+            for field, port in zip(regs.BY_NAME[reg].fields, ports):
+                m.d.comb += getattr(matcher, port).eq(getattr(bank, reg.lower()).bit_select(field.lsb, field.width))
         m.submodules.sram = sram = SRAMController(self.addr_bits)
         # The requests reach the arbiter through slices: its grant, which weighs both ports' valid,
         # would otherwise feed each port's ready back into the frame store's and the matcher's

@@ -89,7 +89,7 @@ class Gated:
 
 def gate(pairs, width, height, max_ratio=0.8, offset=(0, 0)):
     """Gate correlator pairs (:data:`heliovision.hdl.model.matcher.PAIR_DTYPE`) of a frame ``width × height``
-    matched with the search ``offset`` (dx, dy).
+    matched with the search ``offset`` (dx, dy) or (dx, dy, p, q).
 
     Returns
     -------
@@ -157,7 +157,7 @@ class PairResult:
     support : tuple or None
         ``(found, expected)`` of RANSAC's consensus (:func:`support`), None without one.
     search_offset : tuple
-        The correlator's search offset (dx, dy) the pair was matched with.
+        The correlator's search offset (dx, dy, p, q) the pair was matched with.
     """
 
     k: int
@@ -170,7 +170,7 @@ class PairResult:
     inliers: int
     rms_px: float | None
     support: tuple | None = None
-    search_offset: tuple = (0, 0)
+    search_offset: tuple = (0, 0, 0, 0)
 
     def to_dict(self, width, height):
         """JSON-ready fields (``docs/cli.md``, ``heliovision drift``)."""
@@ -201,16 +201,20 @@ def centre_shift(similarity, width, height):
 
 
 def guide_offset(similarity, width, height):
-    """The search offset for the next pair from this pair's similarity: the motion of the frame's
-    centre (:func:`centre_shift`), to the nearest pixel (halves up) and clamped to what the
-    SEARCH_OFFSET register holds.
+    """The search offset ``(dx, dy, p, q)`` for the next pair from this pair's similarity: each
+    feature's search area centred where the similarity moves the feature (``docs/matcher.md``).
 
-    One offset serves every feature of the pair, so it is the centre's motion: under a turn or a
-    scale change the features away from the centre move by more or less than it (per-feature
-    prediction is not built, ``docs/matcher.md``).
+    ``(dx, dy)`` is the motion of the point the correlator turns about, ``(width // 2, height // 2)``,
+    to the nearest pixel (halves up); ``p = s·cos θ − 1`` and ``q = s·sin θ`` in units of 2⁻¹⁵, to
+    the nearest unit; each clamped to what the SEARCH_OFFSET and SEARCH_LINEAR registers hold. A
+    feature at (u, v) from that point then moves by (dx + p·u − q·v, dy + q·u + p·v): the similarity's
+    motion of it, to within a pixel.
     """
-    dx, dy = centre_shift(similarity, width, height)
-    return matcher.clamp_offset(np.floor(dx + 0.5), np.floor(dy + 0.5))
+    c = np.array([width >> 1, height >> 1], float)
+    dx, dy = similarity.apply(c[None])[0] - c
+    a = similarity.matrix()
+    p, q = (a[0, 0] - 1) * (1 << matcher.LINEAR_FRAC), a[1, 0] * (1 << matcher.LINEAR_FRAC)
+    return matcher.clamp_offset(*(np.floor(v + 0.5) for v in (dx, dy, p, q)))
 
 
 def estimate_pair(k, pairs, features, width, height, settings=None, offset=(0, 0)):
@@ -223,13 +227,14 @@ def estimate_pair(k, pairs, features, width, height, settings=None, offset=(0, 0
     features : int
         Features detected in frame k-1.
     offset : tuple
-        The search offset (dx, dy) the correlator matched the pair with (for the edge gate).
+        The search offset (dx, dy) or (dx, dy, p, q) the correlator matched the pair with (for the
+        edge gate and the support check).
     """
     settings = settings or Settings()
     g = gate(pairs, width, height, settings.max_ratio, offset)
     counts = g.counts()
     base = dict(k=k, features=int(features), matches=len(pairs), gates=counts,
-                search_offset=tuple(int(v) for v in offset))
+                search_offset=matcher.check_offset(offset))
     if features < settings.min_features:
         return PairResult(valid=False, reason=f"too few features: {features} in frame {k - 1}, "
                           f"{settings.min_features} needed", similarity=None, inliers=0, rms_px=None, **base)

@@ -55,8 +55,9 @@ class Settings:
         a turning dot; the tracker's own default (4) assumes a 2 px error.
     guided : bool
         Guided search: after each valid pair, set the correlator's search offset for the next pair
-        to that pair's centre motion (:func:`heliovision.sw.drift.guide_offset`), so that motion
-        beyond the search area's ±12 rows and ±28 columns is tracked once one pair was found.
+        to that pair's motion (:func:`heliovision.sw.drift.guide_offset`: each feature's search area
+        centred where the pair's similarity moves it), so that motion beyond the search area's ±12
+        rows and ±28 columns is tracked once one pair was found, also at the sides of a turn.
     """
 
     drift: _drift.Settings = dataclasses.field(default_factory=_drift.Settings)
@@ -147,9 +148,9 @@ class Processor:
         self._auto_reference = ref is None
         self._sequence = 0
         self._started = False
-        #: The search offset (dx, dy) the processor sets for the next pair: (0, 0) unless guided,
-        #: then the centre motion of the last valid pair (kept over invalid pairs).
-        self.search_offset = (0, 0)
+        #: The search offset (dx, dy, p, q) the processor sets for the next pair: 0 unless guided,
+        #: then the motion of the last valid pair (kept over invalid pairs).
+        self.search_offset = (0, 0, 0, 0)
 
     def _packet(self, report):
         data = autopilot_link.encode(report, self._sequence)
@@ -234,8 +235,8 @@ def process(frames, config=None, settings=None, backend="model", chunk=16, budge
         frame's threshold, the model at the thresholds each frame had).
 
     With ``settings.guided`` the frames also go to the sensor one at a time, each pair with the
-    search offset the loop set after the pair before it, as a processor that writes SEARCH_OFFSET
-    after reading pair (k−2, k−1) has it used for pair (k−1, k) (``docs/sensor.md``).
+    search offset the loop set after the pair before it, as a processor that writes SEARCH_OFFSET and
+    SEARCH_LINEAR after reading pair (k−2, k−1) has them used for pair (k−1, k) (``docs/sensor.md``).
 
     Yields
     ------

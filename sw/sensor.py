@@ -17,6 +17,7 @@ import os
 
 import numpy as np
 
+from heliovision.hdl.model import matcher
 from heliovision.hdl.model import sensor as model
 from heliovision.hdl.model.harris import DEFAULT_THRESHOLD
 
@@ -31,7 +32,8 @@ class Config:
     """The sensor's configuration: Harris ``threshold``, the colour classes, as ``classes`` (class
     dicts as in a classes file, ``docs/cli.md``) or as a threshold ``table`` and ``enable`` mask
     (:func:`heliovision.sw.classes.read_classes`; neither: the paper's red and cyan), and the
-    correlator's ``search_offset`` (dx, dy) (register SEARCH_OFFSET, ``docs/matcher.md``)."""
+    correlator's ``search_offset`` (dx, dy) or (dx, dy, p, q) (registers SEARCH_OFFSET and
+    SEARCH_LINEAR, ``docs/matcher.md``)."""
 
     threshold: int = DEFAULT_THRESHOLD
     classes: list = None
@@ -40,7 +42,6 @@ class Config:
     search_offset: tuple = (0, 0)
 
     def model_config(self):
-        from heliovision.hdl.model import matcher
         from heliovision.hdl.model.colour_class import threshold_table
         from heliovision.sw.classes import DEFAULT_CLASSES, read_classes
 
@@ -195,7 +196,7 @@ def run(frames, config=None, backend="model", groups=4, lanes=4, tap=None, fps=3
     h, w = frames[0].shape[:2]
     results = served(cap.records["reads"], len(frames), w, h)
     for f in results:               # written before the first frame: every pair was matched with it
-        f.search_offset = tuple(config.search_offset)
+        f.search_offset = matcher.check_offset(config.search_offset)
     return Run(results, backend,
                tap_frames(cap.records["tap"], w, h, tap) if tap else [], simulation_report(cap))
 
@@ -239,16 +240,18 @@ def writes(config, tap=None):
     for k, (hl, hh, sl, sh, vl, vh) in enumerate(np.asarray(cfg.table).tolist()):
         out += [(f"CLASS{k}_HS", hl | hh << 8 | sl << 16 | sh << 24), (f"CLASS{k}_V", vl | vh << 8)]
     out += [("CLASS_ENABLE", cfg.enable), ("TAP", TAP_SOURCES.index(tap) + 1 if tap else 0),
-            ("SEARCH_OFFSET", offset_word(*cfg.search_offset)), ("IRQ_ENABLE", (1 << IRQ_CAUSES) - 1)]
+            *offset_writes(cfg.search_offset), ("IRQ_ENABLE", (1 << IRQ_CAUSES) - 1)]
     return out
 
 
-def offset_word(dx, dy):
-    """The SEARCH_OFFSET register's value for the search offset ``(dx, dy)`` (two's complement fields)."""
+def offset_writes(offset):
+    """The SEARCH_OFFSET and SEARCH_LINEAR writes for the search offset ``(dx, dy, p, q)`` (two's
+    complement fields)."""
     from heliovision.hdl.regs import BY_NAME
 
-    fx, fy = BY_NAME["SEARCH_OFFSET"].fields
-    return fx.put(dx) | fy.put(dy)
+    dx, dy, p, q = offset
+    (fdx, fdy), (fp, fq) = BY_NAME["SEARCH_OFFSET"].fields, BY_NAME["SEARCH_LINEAR"].fields
+    return [("SEARCH_OFFSET", fdx.put(dx) | fdy.put(dy)), ("SEARCH_LINEAR", fp.put(p) | fq.put(q))]
 
 
 def served(reads, n_frames, width, height):

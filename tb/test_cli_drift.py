@@ -100,9 +100,11 @@ def test_drift_guided_follows_20_px_per_frame(capfd, tmp_path):
     code, out, _ = run(capfd, "drift", folder, "--guided", "--json", "--csv", tmp_path / "g.csv")
     res = json.loads(out)
     assert code == 0 and res["guided"] and res["valid_pairs"] == 3
-    assert [p["search_offset"] for p in res["pairs"]] == [[0, 0], [0, 20], [0, 20]]
-    assert [line.split(",")[-2:] for line in (tmp_path / "g.csv").read_text().splitlines()] == [
-        ["search_dx", "search_dy"], ["0", "0"], ["0", "20"], ["0", "20"]]
+    assert [p["search_offset"][:2] for p in res["pairs"]] == [[0, 0], [0, 20], [0, 20]]
+    lines = [line.split(",")[-4:] for line in (tmp_path / "g.csv").read_text().splitlines()]
+    assert lines[0] == ["search_dx", "search_dy", "search_p", "search_q"]
+    assert [row[:2] for row in lines[1:]] == [["0", "0"], ["0", "20"], ["0", "20"]]
+    assert [row[2:] for row in lines[1:]] == [[str(v) for v in p["search_offset"][2:]] for p in res["pairs"]]
     assert all(abs(p["dy"] - 20) < 0.1 and abs(p["dx"]) < 0.1 for p in res["pairs"])
     assert res["accumulated"]["dy"] == pytest.approx(60, abs=0.2)
     code, out, _ = run(capfd, "drift", folder, "--json")

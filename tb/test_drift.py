@@ -153,11 +153,18 @@ def test_support_counts_the_features_predicted_inside_their_areas():
 
 
 def test_guide_offset_rounds_and_clamps():
-    assert drift.guide_offset(Similarity(1, 0, 2.5, -3.5), W, H) == (3, -3)        # halves up
-    assert drift.guide_offset(Similarity(1, 0, -0.4, 19.6), W, H) == (0, 20)
-    assert drift.guide_offset(Similarity(1, 0, 5000, -5000), W, H) == (1023, -512)   # the register's range
+    assert drift.guide_offset(Similarity(1, 0, 2.5, -3.5), W, H) == (3, -3, 0, 0)        # halves up
+    assert drift.guide_offset(Similarity(1, 0, -0.4, 19.6), W, H) == (0, 20, 0, 0)
+    assert drift.guide_offset(Similarity(1, 0, 5000, -5000), W, H) == (1023, -512, 0, 0)   # the registers' range
+    assert drift.guide_offset(Similarity(3, np.pi / 2, 0, 0), W, H)[2:] == (-32768, 32767)
+    assert drift.guide_offset(Similarity(1.001, 0, 0, 0), W, H)[2:] == (33, 0)             # 32.77 units
     turn = scenes.about_centre(rotation_deg=5, tx=-7, width=W, height=H)
-    assert drift.guide_offset(turn, W, H) == (-7, 0)                                 # the centre's motion
+    offset = drift.guide_offset(turn, W, H)
+    assert offset[:2] == (-7, 0)                                                           # the centre's motion
+    # Every feature's offset is the turn's motion of it, to the pixel.
+    y, x = np.mgrid[0:H, 0:W].reshape(2, -1)
+    got = np.stack(matcher.feature_offset(x, y, W, H, offset), -1)
+    assert np.abs(got - (turn.apply(np.stack([x, y], -1)) - np.stack([x, y], -1))).max() < 1.0
 
 
 #: Issue 13 item 3's target: 20 px down per frame, beyond the unguided search's ±12 rows.
@@ -185,7 +192,7 @@ def test_guided_search_tracks_20_px_per_frame():
     predicted inside their areas found there): invalid, "unsupported", never a wrong estimate."""
     want = (0.0, VERTICAL_PX)
     guided, plain = _vertical(True), _vertical(False)
-    assert [p.search_offset for p in guided] == [(0, 0)] + [(0, 20)] * (VERTICAL_PAIRS - 1)
+    assert [p.search_offset[:2] for p in guided] == [(0, 0)] + [(0, 20)] * (VERTICAL_PAIRS - 1)
     for p in guided:
         assert p.valid and p.gates["ok"] > (80 if p.k > 1 else 20)
         got = drift.centre_shift(p.similarity, W, H)
@@ -195,6 +202,37 @@ def test_guided_search_tracks_20_px_per_frame():
     for p in plain[1:]:
         assert not p.valid and p.reason.startswith("unsupported") and p.inliers >= 4, (p.k, p.reason)
         assert p.support[0] < 0.25 * p.support[1], (p.k, p.support)
+
+
+#: A turn that moves the features at the frame's sides by up to 42 px per frame, beyond the search area.
+TURN_PAIRS, TURN_DEG = 6, 15.0
+
+
+def _turning(centre_only, monkeypatch):
+    if centre_only:                   # one offset for every feature: the linear part dropped
+        whole = drift.guide_offset
+        monkeypatch.setattr(drift, "guide_offset", lambda s, w, h: whole(s, w, h)[:2] + (0, 0))
+    truth = [scenes.about_centre(rotation_deg=TURN_DEG, width=W, height=H)] * TURN_PAIRS
+    seq = scenes.motion_sequence(truth, _ground(), scenes.Camera(seed=5), W, H, seed=5)
+    settings = processor.Settings(target=False, guided=True)
+    pairs = [r.drift for r in processor.process(seq.frames, settings=settings)][1:]
+    monkeypatch.undo()
+    return pairs
+
+
+def test_guided_search_centres_each_feature_where_the_turn_moves_it(monkeypatch):
+    """15° per frame: with the linear part of the offset, each feature's area is centred where the
+    last pair's turn moves it, and the features at the sides are found (measured: 76 to 94 features
+    predicted inside their areas, 74 to 101 pairs pass the gates). With the centre's motion alone
+    (the offset without its linear part) only those near the centre are (15 to 29; 30 to 54 pass);
+    the estimates of both are good, from fewer pairs without it."""
+    linear, centre = _turning(False, monkeypatch), _turning(True, monkeypatch)
+    assert [p.search_offset[2:] == (0, 0) for p in centre] == [True] * TURN_PAIRS
+    for p, q in zip(linear[1:], centre[1:]):
+        assert p.valid and q.valid, (p.k, p.reason, q.reason)
+        assert p.search_offset[3] > 4000 and p.support[1] > 2 * q.support[1] and q.support[1] < 35, p.k
+        assert p.support[0] >= 0.95 * p.support[1] and p.gates["ok"] > 1.5 * q.gates["ok"], p.k
+        assert abs(p.similarity.rotation_deg - TURN_DEG) < 0.1, p.k
 
 
 @pytest.mark.parametrize("photo", images.PHOTOS)

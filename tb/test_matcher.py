@@ -1,9 +1,11 @@
 """Template-matching correlator golden model: brute force, OpenCV, shift recovery, sub-pixel accuracy.
 
-The RTL (dispatcher and processing elements) is not built yet; these tests cover the model and the
-software refinement that define it.
+The RTL (dispatcher and processing elements) is checked against this model in ``tb/test_matcher_rtl.py``;
+these tests cover the model and the software refinement that define it.
 """
 
+import math
+from fractions import Fraction
 
 import cv2
 import numpy as np
@@ -15,6 +17,31 @@ from hypothesis.extra.numpy import arrays
 from heliovision.hdl.model import harris, matcher
 from heliovision.sw.subpixel import equiangular_offset, refine
 from tb import images
+
+
+def test_search_offset_linear_part_moves_each_feature():
+    """docs/matcher.md's offset of each feature written out in exact fractions: (dx + ⌊(p·u − q·v) / 2¹⁵
+    + ½⌋, dy + ⌊(q·u + p·v) / 2¹⁵ + ½⌋), (u, v) the feature's position from (width / 2, height / 2);
+    the search area is centred at the feature moved by it."""
+    w, h = 640, 480
+    rng = np.random.default_rng(5)
+    x, y = rng.integers(0, w, 300), rng.integers(0, h, 300)
+    half = Fraction(1, 2)
+    for offset in [(3, -2, 1711, -1310), (0, 0, -32768, 32767), (-40, 25, 32767, -32768), (0, 0, 0, 0)]:
+        dx, dy, p, q = offset
+        want = [(dx + math.floor(Fraction(p * (a - w // 2) - q * (b - h // 2), 1 << 15) + half),
+                 dy + math.floor(Fraction(q * (a - w // 2) + p * (b - h // 2), 1 << 15) + half))
+                for a, b in zip(x.tolist(), y.tolist())]
+        fx, fy = matcher.feature_offset(x, y, w, h, offset)
+        assert list(zip(fx.tolist(), fy.tolist())) == want, offset
+        sx, sy = matcher.search_origin(x, y, w, h, offset)
+        assert sx.tolist() == [min(max(a + f - 32, 0), w - 64) // 4 * 4 for a, (f, _) in zip(x.tolist(), want)]
+        assert sy.tolist() == [min(max(b + g - 16, 0), h - 32) for b, (_, g) in zip(y.tolist(), want)]
+    assert matcher.check_offset((1, 2)) == (1, 2, 0, 0)
+    for bad in [(0, 0, 32768, 0), (0, 0, 0, -32769), (1, 2, 3)]:
+        with pytest.raises(ValueError, match="search offset"):
+            matcher.search_origin(x, y, w, h, bad)
+    assert matcher.clamp_offset(0, 0, 1e6, -1e6) == (0, 0, 32767, -32768)
 
 
 def _scene(h, w, seed, blur=0.0):
@@ -135,7 +162,7 @@ def test_search_offset_clamps_at_the_borders():
     for bad in [(1024, 0), (0, -513)]:
         with pytest.raises(ValueError, match="search offset"):
             matcher.search_origin(x, y, 80, 40, bad)
-    assert matcher.clamp_offset(5000.0, -700) == (1023, -512)
+    assert matcher.clamp_offset(5000.0, -700) == (1023, -512, 0, 0)
 
 
 def test_offset_equals_a_shifted_search():

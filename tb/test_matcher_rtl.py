@@ -94,9 +94,10 @@ async def _run(dut):
     offsets = [tuple(o) for o in cfg.get("offsets", [[0, 0]])]
     junk = np.random.default_rng(cfg["seed"] + 1)
 
-    def set_offset(dx, dy):
+    def set_offset(dx, dy, p=0, q=0):
         dut.search_dx.value = dx & ((1 << matcher.OFFSET_X_BITS) - 1)
         dut.search_dy.value = dy & ((1 << matcher.OFFSET_Y_BITS) - 1)
+        dut.search_p.value, dut.search_q.value = (c & ((1 << matcher.LINEAR_BITS) - 1) for c in (p, q))
 
     set_offset(*offsets[0])
 
@@ -108,7 +109,8 @@ async def _run(dut):
     async def disturb():
         while True:
             await RisingEdge(dut.matches__valid)
-            set_offset(int(junk.integers(*matcher.OFFSET_X_RANGE)), int(junk.integers(*matcher.OFFSET_Y_RANGE)))
+            set_offset(int(junk.integers(*matcher.OFFSET_X_RANGE)), int(junk.integers(*matcher.OFFSET_Y_RANGE)),
+                       *(int(c) for c in junk.integers(*matcher.LINEAR_RANGE, size=2)))
 
     if len(offsets) > 1 or offsets[0] != (0, 0):
         cocotb.start_soon(steer())
@@ -202,9 +204,11 @@ THRESHOLD_100K = int(harris.strength_code(100 << 10))
     (16, 2, 8192, "table", "none", 1, None),
     # Two minutes under Icarus (make sim), seconds under Verilator (make test).
     pytest.param(16, 2, 8192, "table", "random", 3, [[20, -14], [-1024, 511], [6, -3]],
-                 marks=pytest.mark.slow_on_icarus)],
+                 marks=pytest.mark.slow_on_icarus),
+    pytest.param(16, 2, 8192, "table", "random", 2,
+                 [[2, -3, 9830, -6554], [0, 0, -32768, 32767], [-7, 9, 1234, -23456]], marks=pytest.mark.slow_on_icarus)],
     ids=["4-2-8192-multiplier+ecp5_dsp-random-4", "8-2-16-table-bursty-2", "16-2-8192-table-none-1",
-         "16-2-8192-table-random-3-offsets"])
+         "16-2-8192-table-random-3-offsets", "16-2-8192-table-random-2-linear"])
 def test_rtl_textured_pairs(sim, lanes, groups, depth, squares, pattern, latency, offsets):
     """Three frames moving by (3, −2): both pairs, every group organisation and every way of
     squaring (a group of multipliers beside one of ECP5 multiplier blocks), back-pressure, each SRAM
@@ -212,7 +216,9 @@ def test_rtl_textured_pairs(sim, lanes, groups, depth, squares, pattern, latency
     70 × 40 frames most areas clamp to a border: the extremes clamp all of them), changed between
     pairs and disturbed while a pair is matched. Of its 23 matches,
     6 differ from those without dy, 2 from those without dx, and 1 (the first feature of the
-    second pair, buffered before that pair was taken) from the previous pair's offset."""
+    second pair, buffered before that pair was taken) from the previous pair's offset. With a linear
+    part (``linear``: a turn and scale of up to ±1 about the centre, the registers' extremes), each
+    feature's area moves by its own offset."""
     extra = {"offsets": offsets, "frames": 4, "shift": [-6, 8], "min_features": 20} if offsets else {"frames": 3}
     _sim(sim, SMALL, groups, lanes, depth, squares, max_features=8, pattern=pattern,
          latency=latency, seed=71 + lanes, **extra)
@@ -232,11 +238,14 @@ def test_rtl_features_at_borders_and_corners(sim):
 
 
 @pytest.mark.slow_on_icarus
-@pytest.mark.parametrize("offsets", [None, [[-300, 9], [445, -20]]], ids=["centred", "offsets"])
+@pytest.mark.parametrize("offsets", [None, [[-300, 9], [445, -20]], [[10, 2, 3277, -1638], [-20, -3, -2000, 6000]]],
+                         ids=["centred", "offsets", "linear"])
 def test_rtl_wide_frame(sim, offsets):
     """1021 × 33: a width of 1 modulo 4, x up to the feature word's limit, search areas clamped on
     either side and centred in between; with ``offsets``, two pairs whose areas are moved by
-    −300 and +445 columns (and clamped where that leaves the frame), each word phase of x + dx."""
+    −300 and +445 columns (and clamped where that leaves the frame), each word phase of x + dx; with
+    ``linear``, a turn of about 6° and a scale change of about 10 % about the centre moving the areas
+    of the features at the sides by up to 30 rows and 50 columns."""
     extra = {"offsets": offsets, "frames": 3} if offsets else {"frames": 2}
     _sim(sim, [1021, 33], 2, 16, kind="texture", random_features=20, pattern="light", seed=87, **extra)
 

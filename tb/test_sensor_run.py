@@ -33,9 +33,10 @@ def _check(got, want, what=""):
 @pytest.mark.parametrize("tap", TAP_SOURCES)
 def test_sensor_freerun_equals_model(sim, tap):
     """Four frames; the tap image, the matches and the streaks equal the model's, bit for bit, with
-    a search offset written to SEARCH_OFFSET (12 of the 41 matches differ from the unguided ones)."""
+    a search offset and its linear part written to SEARCH_OFFSET and SEARCH_LINEAR (13 of the 41
+    matches differ from those of the offset alone, 4 from the unguided ones)."""
     frames = scene(4, 71)
-    cfg = sensor.Config(THRESHOLD, CLASSES, search_offset=(-6, 7))
+    cfg = sensor.Config(THRESHOLD, CLASSES, search_offset=(-6, 7, -9000, 12000))
     want = sensor.run(frames, cfg, tap=tap)
     got = sensor.run(frames, cfg, sim, groups=1, tap=tap, fps=sensor.CLOCK_HZ / PERIOD,
                      pause={"i": 40, "reads": 60, "tap": 30}, seed=5)

@@ -2,8 +2,9 @@
 
 For each Harris feature (x, y) of frame k: the 8×8 template of frame k at columns x−4…x+3 and rows
 y−4…y+3, compared by sum of squared differences with every 8×8 window of a 64×32 search area of
-frame k+1 centred at (x + dx, y + dy) (the pair's search offset, 0 unless the processor guides the
-search); the window with the smallest SSD is the match.
+frame k+1 centred at the feature moved by its search offset (the pair's (dx, dy) and a linear part
+(p, q) applied about the frame's centre; 0 unless the processor guides the search); the window with
+the smallest SSD is the match.
 """
 
 import numpy as np
@@ -26,33 +27,55 @@ PAIR_DTYPE = np.dtype([
 OFFSET_X_BITS, OFFSET_Y_BITS = 11, 10
 OFFSET_X_RANGE = (-(1 << (OFFSET_X_BITS - 1)), (1 << (OFFSET_X_BITS - 1)) - 1)      # -1024 … 1023
 OFFSET_Y_RANGE = (-(1 << (OFFSET_Y_BITS - 1)), (1 << (OFFSET_Y_BITS - 1)) - 1)      # -512 … 511
+#: The offset's linear part (p, q): two's complement in units of 2^-LINEAR_FRAC, −1 … 1 − 2^-15. A
+#: feature at (x, y) is moved by (p·u − q·v, q·u + p·v) on top of (dx, dy), (u, v) its position from
+#: the frame's centre (width / 2, height / 2): a turn and scale change about the centre.
+LINEAR_BITS, LINEAR_FRAC = 16, 15
+LINEAR_RANGE = (-(1 << (LINEAR_BITS - 1)), (1 << (LINEAR_BITS - 1)) - 1)            # -32768 … 32767
 #: The neighbours of the match in the record, as (du, dv) offsets in the search area.
 NEIGHBOURS = {"left": (-1, 0), "right": (1, 0), "up": (0, -1), "down": (0, 1),
               "up_left": (-1, -1), "up_right": (1, -1), "down_left": (-1, 1), "down_right": (1, 1)}
 
 
+def feature_offset(x, y, width, height, offset=(0, 0)):
+    """Each feature's search offset: the pair's ``offset`` (dx, dy) or (dx, dy, p, q) plus its linear
+    part applied to the feature's position from the centre, each sum rounded half up
+    (``⌊(p·u − q·v + 2^14) / 2^15⌋``: an arithmetic shift)."""
+    dx, dy, p, q = check_offset(offset)
+    u = np.asarray(x, np.int64) - (width >> 1)
+    v = np.asarray(y, np.int64) - (height >> 1)
+    half = 1 << (LINEAR_FRAC - 1)
+    return dx + ((p * u - q * v + half) >> LINEAR_FRAC), dy + ((q * u + p * v + half) >> LINEAR_FRAC)
+
+
 def search_origin(x, y, width, height, offset=(0, 0)):
-    """Top-left corner of the search area of a feature: centred at (x + dx, y + dy) for the search
-    ``offset`` (dx, dy), clamped into the frame, and its column rounded down to a multiple of 4 so
-    that each row is 16 whole SRAM words."""
-    dx, dy = check_offset(offset)
-    sx = np.clip(np.asarray(x, np.int64) + dx - SW // 2, 0, width - SW) // 4 * 4
-    sy = np.clip(np.asarray(y, np.int64) + dy - SH // 2, 0, height - SH)
+    """Top-left corner of the search area of a feature: centred at the feature moved by its offset
+    (:func:`feature_offset` of the pair's search ``offset``), clamped into the frame, and its column
+    rounded down to a multiple of 4 so that each row is 16 whole SRAM words."""
+    fx, fy = feature_offset(x, y, width, height, offset)
+    sx = np.clip(np.asarray(x, np.int64) + fx - SW // 2, 0, width - SW) // 4 * 4
+    sy = np.clip(np.asarray(y, np.int64) + fy - SH // 2, 0, height - SH)
     return sx, sy
 
 
 def check_offset(offset):
-    """The search offset ``(dx, dy)`` as two ints; ``ValueError`` outside :data:`OFFSET_X_RANGE`,
-    :data:`OFFSET_Y_RANGE` (what the register's fields hold)."""
-    dx, dy = (int(v) for v in offset)
+    """The search offset ``(dx, dy)`` or ``(dx, dy, p, q)`` as four ints (p = q = 0 if not given);
+    ``ValueError`` outside :data:`OFFSET_X_RANGE`, :data:`OFFSET_Y_RANGE`, :data:`LINEAR_RANGE` (what
+    the registers' fields hold)."""
+    if len(offset) not in (2, 4):
+        raise ValueError(f"search offset {tuple(offset)}: (dx, dy) or (dx, dy, p, q)")
+    dx, dy, p, q = (*(int(v) for v in offset), 0, 0)[:4]
     if not (OFFSET_X_RANGE[0] <= dx <= OFFSET_X_RANGE[1] and OFFSET_Y_RANGE[0] <= dy <= OFFSET_Y_RANGE[1]):
         raise ValueError(f"search offset ({dx}, {dy}) outside {OFFSET_X_RANGE} x {OFFSET_Y_RANGE}")
-    return dx, dy
+    if not all(LINEAR_RANGE[0] <= c <= LINEAR_RANGE[1] for c in (p, q)):
+        raise ValueError(f"search offset's linear part ({p}, {q}) outside {LINEAR_RANGE}")
+    return dx, dy, p, q
 
 
-def clamp_offset(dx, dy):
-    """The nearest search offset the register holds (each component clamped into its range)."""
-    return (int(np.clip(dx, *OFFSET_X_RANGE)), int(np.clip(dy, *OFFSET_Y_RANGE)))
+def clamp_offset(dx, dy, p=0, q=0):
+    """The nearest search offset (dx, dy, p, q) the registers hold (each component clamped into its range)."""
+    return (int(np.clip(dx, *OFFSET_X_RANGE)), int(np.clip(dy, *OFFSET_Y_RANGE)),
+            int(np.clip(p, *LINEAR_RANGE)), int(np.clip(q, *LINEAR_RANGE)))
 
 
 def template_fits(x, y, width, height):

@@ -20,7 +20,8 @@ from heliovision.hdl.model.streak import streaks
 @dataclasses.dataclass
 class Config:
     """The sensor's configuration registers: Harris threshold, ``(8, 6)`` colour table and enables,
-    and the correlator's search offset ``(dx, dy)`` (``SEARCH_OFFSET``).
+    and the correlator's search offset ``(dx, dy)`` or ``(dx, dy, p, q)`` (``SEARCH_OFFSET``,
+    ``SEARCH_LINEAR``).
 
     In a list of one per frame, entry k is what frame k was admitted with, except ``search_offset``:
     entry k's is the offset of pair (k−1, k), the register's value when the correlator takes that
@@ -39,7 +40,7 @@ class Frame:
     frame), the features of frame k−1 ``skipped`` by the correlator (template outside the frame),
     the streak records of frame k, the features detected in it (the model's; the processor does not
     read them), ``counters`` (status registers as read; empty from the model), the
-    ``search_offset`` (dx, dy) pair (k−1, k) was matched with, and the Harris candidate
+    ``search_offset`` (dx, dy, p, q) pair (k−1, k) was matched with, and the Harris candidate
     ``histogram`` of frame k (registers ``HARRIS_HIST_0..30``, ``docs/harris.md``; None when not
     read)."""
 
@@ -74,7 +75,8 @@ class Stream:
             previous_gray, previous_feats = self._previous
             pairs, skipped = matcher.match(previous_gray, gray, previous_feats, offset=config.search_offset)
         recs = streaks(classify(rgb2hsv(rgb), config.table, config.enable))
-        frame = Frame(self.k, pairs, skipped, recs, feats, search_offset=tuple(config.search_offset), histogram=hist)
+        frame = Frame(self.k, pairs, skipped, recs, feats, search_offset=matcher.check_offset(config.search_offset),
+                      histogram=hist)
         self.k, self._previous = self.k + 1, (gray, feats)
         return frame
 

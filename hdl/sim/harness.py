@@ -136,8 +136,9 @@ class MatcherSystem(wiring.Component):
         connect(m, wiring.flipped(self.i), store.i)
         connect(m, wiring.flipped(self.features), matcher.features)
         connect(m, matcher.matches, wiring.flipped(self.matches))
-        m.d.comb += [sram.latency.eq(self.latency), matcher.search_dx.eq(self.search_dx),
-                     matcher.search_dy.eq(self.search_dy)]
+        m.d.comb += sram.latency.eq(self.latency)
+        for name in ("search_dx", "search_dy", "search_p", "search_q"):
+            m.d.comb += getattr(matcher, name).eq(getattr(self, name))
         for name in ("stored", "skipped", "frame_errors"):
             m.d.comb += getattr(self, f"store_{name}").eq(getattr(store, name))
         for name in ("done", "template_frame", "frame_matches", "matched", "skipped", "stale", "overflow"):

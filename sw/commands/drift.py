@@ -11,7 +11,7 @@ HELP = "estimate the camera's drift (scale, rotation, translation) over a video 
 
 CSV_COLUMNS = ("k", "valid", "reason", "scale", "rotation_deg", "tx", "ty", "dx", "dy", "features", "matches",
                "used", "inliers", "rms_px", "acc_rotation_deg", "acc_scale", "acc_scale_path", "acc_dx", "acc_dy",
-               "search_dx", "search_dy")
+               "search_dx", "search_dy", "search_p", "search_q")
 
 
 def add_source_arguments(parser, features=0):
