@@ -206,7 +206,8 @@ THRESHOLD_100K = int(harris.strength_code(100 << 10))
     pytest.param(16, 2, 8192, "table", "random", 3, [[20, -14], [-1024, 511], [6, -3]],
                  marks=pytest.mark.slow_on_icarus),
     pytest.param(16, 2, 8192, "table", "random", 2,
-                 [[2, -3, 9830, -6554], [0, 0, -32768, 32767], [-7, 9, 1234, -23456]], marks=pytest.mark.slow_on_icarus)],
+                 [[2, -3, 9830, -6554], [0, 0, -32768, 32767], [-7, 9, 1234, -23456]],
+                 marks=pytest.mark.slow_on_icarus)],
     ids=["4-2-8192-multiplier+ecp5_dsp-random-4", "8-2-16-table-bursty-2", "16-2-8192-table-none-1",
          "16-2-8192-table-random-3-offsets", "16-2-8192-table-random-2-linear"])
 def test_rtl_textured_pairs(sim, lanes, groups, depth, squares, pattern, latency, offsets):
