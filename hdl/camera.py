@@ -81,7 +81,13 @@ class CameraIngress(wiring.Component):
         with m.If(self.frame_valid & ~fv_last):
             m.d.cam += [new_frame.eq(1), lines.eq(0), started.eq(0)]
 
-        # The held pixel leaves now: with eol when this cycle carries no pixel.
+        # The held pixel leaves now: with eol when this cycle carries no pixel. A loss is counted
+        # the cycle after (timing: the FIFO's full flag reached the 32-bit counter's enable across
+        # the chip in one cycle, the camera clock's longest path in the 1-group sensor).
+        lost = Signal()
+        m.d.cam += lost.eq(0)
+        with m.If(lost):
+            m.d.cam += counts["lost"].eq(counts["lost"] + 1)
         out = Signal(PixelLayout(RGBLayout()))
         m.d.comb += [out.eq(held), out.eol.eq(~pixel)]
         with m.If(held_valid):
@@ -90,7 +96,7 @@ class CameraIngress(wiring.Component):
                 m.d.comb += [fifo.w_en.eq(1), fifo.w_data.eq(out)]
                 m.d.cam += dropping.eq(0)
             with m.Else():
-                m.d.cam += [dropping.eq(1), counts["lost"].eq(counts["lost"] + 1)]
+                m.d.cam += [dropping.eq(1), lost.eq(1)]
             with m.If(~pixel):
                 m.d.cam += [x.eq(0), lines.eq(lines + 1)]
                 with m.If(x + 1 != self.width):

@@ -126,11 +126,15 @@ class VisionSensor(wiring.Component):
                      cam.rgb.eq(self.rgb), cam.clear.eq(clear)]
         connect(m, _slice(m, "reframe", cam.o), reframe.i)
         # A wrong-size frame or lost pixels: the camera's frame is over, pad it now, in the blanking.
+        # The counters' compares are registered beside them, a cycle before the reframer hears of
+        # it: in one cycle they and the route across the chip to the reframer were the 1-group
+        # sensor's worst path.
+        changed = []
         for k, count in enumerate((cam.lost, cam.bad_frames)):
             last = Signal(32, name=f"reframe_fault_last{k}")
             m.d.sync += last.eq(count)
-            with m.If(last != count):
-                m.d.comb += reframe.ended.eq(1)
+            changed.append(registered(m, f"reframe_fault{k}", last != count))
+        m.d.comb += reframe.ended.eq(changed[0] | changed[1])
         status.update({f"camera.{n}": getattr(cam, n) for n in ("frames", "lost", "bad_lines", "bad_frames")})
         return reframe.o, status
 
