@@ -15,7 +15,7 @@ from amaranth.lib.wiring import In, Out, connect
 from heliovision.hdl.banked_fifo import BankedFIFO
 from heliovision.hdl.limits import MAX_HEIGHT, MAX_WIDTH
 from heliovision.hdl.model import harris as spec
-from heliovision.hdl.pipeline import Pipeline, registered
+from heliovision.hdl.pipeline import Pipeline, registered, registered_below
 from heliovision.hdl.pixel import check_geometry, pixel_stream
 from heliovision.hdl.skid import SkidBuffer
 from heliovision.hdl.window import WindowGenerator, WindowLayout
@@ -201,11 +201,8 @@ class HarrisSuppress(wiring.Component):
         # register from the level and this cycle's write and read (exact; the compare on the level
         # decided the write enable, which moves the level, in one cycle: the 1-group sensor's worst
         # path).
-        D = self.fifo_depth
-        room = Signal(init=1)
-        inc, dec = fifo.w_en & fifo.w_rdy, fifo.r_en & fifo.r_rdy
-        m.d.sync += room.eq(Mux(inc & ~dec, fifo.level < D - 2,
-                                Mux(dec & ~inc, fifo.level < D, fifo.level < D - 1)))
+        room = registered_below(m, "room", fifo.level, fifo.w_en & fifo.w_rdy, fifo.r_en & fifo.r_rdy,
+                                self.fifo_depth - 1)
         step = p.en & p.valid_at(s1)
         record = Signal(FeatureRecord())
         m.d.comb += [

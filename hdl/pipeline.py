@@ -2,7 +2,7 @@
 
 from types import SimpleNamespace
 
-from amaranth import Shape, Signal
+from amaranth import Mux, Shape, Signal
 from amaranth.hdl import Value
 
 
@@ -10,6 +10,15 @@ def registered(m, name, value):
     """``value`` one cycle later, through a register named ``name`` that loads every cycle."""
     reg = Signal(Shape.cast(Value.cast(value).shape()), name=name)
     m.d.sync += reg.eq(value)
+    return reg
+
+
+def registered_below(m, name, level, inc, dec, limit):
+    """Whether a FIFO's ``level`` is below ``limit`` (at least 1) in the next cycle, through a register
+    named ``name``: exact, from this cycle's level, write (``inc``) and read (``dec``). A decision on
+    the FIFO's room then starts at a register, not at the level's adder and compare (timing)."""
+    reg = Signal(name=name, init=1)          # the level is 0 at reset
+    m.d.sync += reg.eq(Mux(inc & ~dec, level < limit - 1, Mux(dec & ~inc, level < limit + 1, level < limit)))
     return reg
 
 

@@ -17,7 +17,7 @@ from heliovision.hdl.harris import Harris
 from heliovision.hdl.matcher import Matcher
 from heliovision.hdl.model.colour_class import MAX_CLASSES
 from heliovision.hdl.model.frame_store import slot_geometry
-from heliovision.hdl.pipeline import registered
+from heliovision.hdl.pipeline import registered, registered_below
 from heliovision.hdl.pixel import PixelLayout, RGBLayout, pixel_stream
 from heliovision.hdl.rank import RankTransform
 from heliovision.hdl.reframe import Reframer
@@ -89,6 +89,8 @@ class VisionSensor(wiring.Component):
         self.camera, self.addr_bits = camera, addr_bits
         self.match_fifo, self.streak_fifo, self.tap_fifo = match_fifo, streak_fifo, tap_fifo
         slot_geometry(width, height, 8, addr_bits)              # raises when the SRAM is too small
+        if match_fifo < MATCH_WORDS:
+            raise ValueError(f"match_fifo {match_fifo}: at least {MATCH_WORDS} words, one match record")
         members = {"sram": Out(sram_bus(addr_bits)), "wb": In(wishbone_bus(BUS_ADDR_BITS)), "irq": Out(1),
                    "tap": Out(pixel_stream(TAP_BITS))}
         if camera:
@@ -267,9 +269,13 @@ class VisionSensor(wiring.Component):
         record = Signal(MATCH_WORDS * 32)
         busy = Signal()
         lost = Signal(32)
+        # Room for a record (level ≤ depth − MATCH_WORDS) as a register: the level's compare fed the
+        # lost counter's enable across the chip in one cycle (the 1-group sensor's worst path).
+        room = registered_below(m, "match_room", mf.level, mf.w_en & mf.w_rdy, mf.r_en & mf.r_rdy,
+                                self.match_fifo - MATCH_WORDS + 1)
         m.d.comb += matches.ready.eq(~busy)
         with m.If(matches.valid & ~busy):
-            with m.If(mf.level <= self.match_fifo - MATCH_WORDS):
+            with m.If(room):
                 m.d.sync += [busy.eq(1), record.eq(matches.payload.as_value()), word.eq(0)]
             with m.Else():
                 m.d.sync += lost.eq(lost + 1)

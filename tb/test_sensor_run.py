@@ -133,7 +133,8 @@ def test_sensor_command_refuses_frames_of_two_sizes(tmp_path, capsys):
 @pytest.mark.parametrize("half", [True, False])
 def test_sensor_freerun_half_full_interrupt_keeps_a_small_fifo_whole(sim, half):
     """A match FIFO of 64 words (7 records) against pairs of 30+ matches: served at MATCH_HALF, it
-    loses nothing and every pair is right; with that cause disabled, records are lost and counted."""
+    loses nothing and every pair is right; with that cause disabled, records are lost and counted,
+    and those kept are whole: each pair's are an ordered subsequence of the model's."""
     from heliovision.hdl.sim import capture
     from heliovision.sw.backend import run_rtl
 
@@ -151,6 +152,14 @@ def test_sensor_freerun_half_full_interrupt_keeps_a_small_fifo_whole(sim, half):
             compare_records(f"matches of pair ({w.k - 1}, {w.k})", w.matches, g.matches, MATCH_FIELDS)
     else:
         assert lost > 0
+        served = 0
+        for g, w in zip(got, want.frames):
+            remaining = iter(w.matches[MATCH_FIELDS].tolist())
+            kept = g.matches[MATCH_FIELDS].tolist()
+            assert all(record in remaining for record in kept), f"pair ({w.k - 1}, {w.k}): a record not the model's"
+            served += len(kept)
+        # The last snapshot of MATCH_LOST may miss the last pair's losses (counted after it).
+        assert served + lost <= sum(len(w.matches) for w in want.frames)
 
 
 def test_sensor_freerun_unknown_tap_code_is_off(sim):
