@@ -104,7 +104,7 @@ class FrameStore(wiring.Component):
 
         can_issue = ~req.valid | req.ready
         waiting = Signal()                           # a frame ended by a misplaced eol; sof is due
-        f = FramingCheck(m, i, W, active=1, at_start=~in_frame, column=x, status=self, stuck=waiting)
+        f = FramingCheck(m, i, active=1, at_start=~in_frame, line_end=x == W - 1, status=self, stuck=waiting)
         take = f.good & can_issue
         m.d.comb += i.ready.eq(take | f.drop)
 

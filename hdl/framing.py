@@ -10,13 +10,13 @@ class FramingCheck:
     ----------
     m : Module
     i : stream interface carrying a :class:`heliovision.hdl.pixel.PixelLayout` payload
-    width : int
     active : Value
         The core is taking pixels of a frame (false while it flushes or finishes one).
     at_start : Value
         The next pixel is the first of a frame.
-    column : Value
-        Column the next pixel would have.
+    line_end : Value
+        The next pixel would be the last of its line (column ``width − 1``); a register in the
+        window generator (timing: its column compare lay in front of every register its step enables).
     status : object with ``frame_errors``, ``dropped`` and ``error`` signals (the core's ports)
     stuck : Value
         Extra error state to report on ``error`` (e.g. a frame being completed after an error).
@@ -32,12 +32,12 @@ class FramingCheck:
         The core must accept and discard the pixel now.
     """
 
-    def __init__(self, m, i, width, active, at_start, column, status, stuck=0):
+    def __init__(self, m, i, active, at_start, line_end, status, stuck=0):
         px = i.payload
         offered = active & i.valid
         self.sof_bad = offered & at_start & ~px.sof
         self.sof_early = offered & ~at_start & px.sof
-        self.eol_bad = offered & ~self.sof_bad & ~self.sof_early & (px.eol != (column == width - 1))
+        self.eol_bad = offered & ~self.sof_bad & ~self.sof_early & (px.eol != line_end)
         self.good = offered & ~self.sof_bad & ~self.sof_early & ~self.eol_bad
         self.drop = self.sof_bad | self.eol_bad
         self._m, self._status = m, status

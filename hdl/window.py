@@ -102,7 +102,8 @@ class WindowGenerator(wiring.Component):
         px = i.payload
         out_free = ~o.valid | o.ready
         consume = k_pixels & ~poison
-        f = FramingCheck(m, i, W, active=consume, at_start=k_start, column=ix, status=self, stuck=poison)
+        ix_end = Signal()                 # ix == W − 1, registered as ix steps (W ≥ 3)
+        f = FramingCheck(m, i, active=consume, at_start=k_start, line_end=ix_end, status=self, stuck=poison)
         good = f.good
         step = Signal()
         m.d.comb += [
@@ -115,8 +116,8 @@ class WindowGenerator(wiring.Component):
         with m.If(f.sof_early | f.eol_bad):
             m.d.sync += poison.eq(1)
         with m.If(good & out_free):
-            m.d.sync += ix.eq(ix + 1)
-            with m.If(ix == W - 1):
+            m.d.sync += [ix.eq(ix + 1), ix_end.eq(ix == W - 2)]
+            with m.If(ix_end):
                 m.d.sync += ix.eq(0)
 
         column = [rd.data[r] for r in range(n - 1)] + [p_last]
@@ -142,7 +143,7 @@ class WindowGenerator(wiring.Component):
                 m.d.sync += o.valid.eq(0)
             with m.If(k_last):
                 m.d.sync += [k.eq(0), k_start.eq(1), k_pixels.eq(1), k_out.eq(L == 0), k_last.eq(steps == 1),
-                             ix.eq(0), oy.eq(0), poison.eq(0),
+                             ix.eq(0), ix_end.eq(0), oy.eq(0), poison.eq(0),
                              self.frames.eq(self.frames + 1)]
         with m.Elif(o.ready):
             m.d.sync += o.valid.eq(0)
