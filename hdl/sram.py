@@ -95,11 +95,18 @@ class SRAMController(wiring.Component):
             ]
 
         # Reads need a valid latency setting; writes do too, so that a bad setting stops all traffic
-        # instead of corrupting some of it.
-        m.d.comb += self.config_error.eq((self.latency == 0) | (self.latency > MAX_LATENCY))
+        # instead of corrupting some of it. The setting is decoded into registers (it changes only
+        # while idle): decoded in the cycle, it lay on the path from the register bank through the
+        # grant into the response FIFOs' write enables (timing).
+        depth = MAX_LATENCY - 1
+        pick = Signal(depth + 1)              # one-hot: bit latency − 1 (none when out of range)
+        bad = Signal(init=1)                  # nothing is granted before the setting is decoded
+        m.d.sync += [bad.eq((self.latency == 0) | (self.latency > MAX_LATENCY)),
+                     pick.eq(1 << (self.latency - 1).as_unsigned())]
+        m.d.comb += self.config_error.eq(bad)
         last = Signal()                       # port granted last, for round robin
         grant = Signal(2)
-        with m.If(self.config_error):
+        with m.If(bad):
             pass
         with m.Elif(eligible[0] & eligible[1]):
             m.d.comb += grant.eq(Mux(last, 0b01, 0b10))
@@ -119,7 +126,6 @@ class SRAMController(wiring.Component):
 
         # Bit k of the tags is the read the SRAM took k edges ago; its data is on the pins while
         # k == latency - 1 and is pushed into the port's FIFO at the next edge.
-        depth = MAX_LATENCY - 1
         tag_valid = Signal(depth + 1)
         tag_port = Signal(depth + 1)
         issue_port = Signal()
@@ -131,8 +137,8 @@ class SRAMController(wiring.Component):
         back = Signal()
         back_port = Signal()
         m.d.comb += [
-            back.eq((tag_valid >> (self.latency - 1).as_unsigned())[0]),
-            back_port.eq((tag_port >> (self.latency - 1).as_unsigned())[0]),
+            back.eq((tag_valid & pick).any()),
+            back_port.eq((tag_port & pick).any()),
         ]
         for j, (port, fifo, credit) in enumerate(zip(ports, fifos, credits)):
             granted = grant[j]
