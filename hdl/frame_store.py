@@ -57,6 +57,8 @@ class FrameStore(wiring.Component):
 
     def __init__(self, width=640, height=480, slots=8, addr_bits=ADDR_BITS):
         check_geometry(width, height)
+        if width * height < 2:
+            raise ValueError("frames of at least 2 pixels are needed (the free slot is chosen a cycle ahead)")
         if slots < 7:
             raise ValueError("at least 7 slots are needed so that a free slot always exists")
         self.width, self.height, self.slots, self.addr_bits = width, height, slots, addr_bits
@@ -95,12 +97,16 @@ class FrameStore(wiring.Component):
                     | (last_valid & (last_slot == s)))
 
         # The first free slot after `cur` in rotation, never `cur` itself: the frame just finished
-        # there may become the last complete frame at this very edge.
-        free = Signal(range(S))
+        # there may become the last complete frame at this very edge. It is a register, a cycle
+        # old where it is used (timing: its compares lay in front of the row address): a slot
+        # becomes busy only as `cur` or as the last frame, which was `cur`, so a slot free a cycle
+        # ago is still free — given that `cur` changed at least a cycle ago, i.e. frames of two
+        # pixels or more.
+        free = Signal(range(S), init=1)              # after reset: the slot after cur = 0
         for step in reversed(range(1, S)):
             cand = (cur + step) % S
             with m.If(~busy(cand)):
-                m.d.comb += free.eq(cand)
+                m.d.sync += free.eq(cand)
 
         can_issue = ~req.valid | req.ready
         waiting = Signal()                           # a frame ended by a misplaced eol; sof is due
