@@ -20,6 +20,7 @@ PATTERNS = {
     "heavy": (0.7, 4),
     "starved": (0.95, 400),        # a consumer that hardly reads: for overflow tests
     "stalled": (0.99, 3000),       # one that stops for thousands of cycles: across frame ends
+    "closed": (1.0, 3000),         # closed for the first 3,000 cycles of each period, then always open
 }
 
 
@@ -29,6 +30,8 @@ def pauses(pattern, cycles, seed):
     rng = np.random.default_rng(seed)
     if prob == 0.0:
         return np.zeros(cycles, dtype=bool)
+    if prob == 1.0:
+        return np.arange(cycles) < burst
     if burst == 1:
         return rng.random(cycles) < prob
     # Alternating runs: active runs with mean burst*(1-p)/p, pause runs of 1..burst.

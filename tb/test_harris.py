@@ -370,6 +370,11 @@ async def _run(dut):
         if overflow:                                    # what arrives is the model's, in order, minus drops
             it = iter(exp_f)
             assert all(f in it for f in got_f), f"frame {j}: features out of order or not in the model"
+            if j == 0 and cfg.get("consumer") == "closed":
+                # Nothing is taken during frame 0: the FIFO keeps depth − 1 features (its last entry is
+                # the end-of-frame record's) and 3 wait in the output registers; the rest are dropped.
+                assert len(exp_f) > cfg["fifo_depth"] + 2, "frame 0 fits the FIFO: the test tests nothing"
+                compare_values("frame 0's features kept by a closed consumer", exp_f[:cfg["fifo_depth"] + 2], got_f)
             dropped += len(exp_f) - len(got_f)
         elif got_f != exp_f:
             first = next(k for k in range(len(exp_f) + 1) if k >= len(got_f) or got_f[k] != exp_f[k])
@@ -409,7 +414,8 @@ def _sim(sim, size, nms=True, fifo_depth=4096, threshold=model.DEFAULT_THRESHOLD
          **cfg):
     params = {"width": size[0], "height": size[1], "nms": nms, "fifo_depth": fifo_depth, "histogram": histogram}
     runner.run(sim, "harris", spec or "heliovision.hdl.harris:Harris", params, "tb.test_harris",
-               env={"size": size, "nms": nms, "threshold": threshold, "histogram": histogram, **cfg})
+               env={"size": size, "nms": nms, "threshold": threshold, "histogram": histogram, "fifo_depth": fifo_depth,
+                    **cfg})
 
 
 @pytest.mark.parametrize("pattern", ["none", "random", "bursty"])
@@ -441,6 +447,13 @@ def test_rtl_histogram_on_photographs_and_framing_errors(sim):
 def test_rtl_feature_overflow_is_counted(sim):
     _sim(sim, [40, 24], fifo_depth=16, kinds=["noise", "noise", "texture"], pattern="random",
          overflow=True, seed=24)
+
+
+def test_rtl_fifo_keeps_its_last_entry_for_the_end_of_frame(sim):
+    """A consumer closed through the first frames: frame 0's first depth + 2 features arrive (depth − 1
+    in the FIFO, 3 in its output registers), not one more: the last entry is the eof record's."""
+    _sim(sim, [40, 24], fifo_depth=8, kinds=["noise"] * 3, pattern="none", overflow=True, consumer="closed",
+         seed=29)
 
 
 def test_rtl_end_of_frame_waits_for_fifo_room(sim):
