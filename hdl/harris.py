@@ -197,7 +197,7 @@ class HarrisSuppress(wiring.Component):
         m.d.comb += eof_blocked.eq(p.valid_at(s1) & s1.eof & crowded)
         p.output(data=s1.strength, sof=s1.sof, eol=s1.eol)
 
-        # Keep the last FIFO entry for the end-of-frame record: room is w_level < depth − 1, kept as a
+        # Keep the last FIFO entry for the end-of-frame record: room is level < depth − 1, kept as a
         # register from the level and this cycle's write and read (exact; the compare on the level
         # decided the write enable, which moves the level, in one cycle: the 1-group sensor's worst
         # path).
