@@ -1,6 +1,6 @@
 """RGB → grayscale conversion, 1 pixel per clock. Spec: ``docs/rgb2gray.md``."""
 
-from amaranth import Module
+from amaranth import Module, Value
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
@@ -12,7 +12,9 @@ from heliovision.hdl.pixel import RGBLayout, pixel_stream
 class RGBToGray(wiring.Component):
     """BT.601 luma in 8-bit fixed point: ``Y = (77 R + 150 G + 29 B + 128) >> 8``.
 
-    Two pipeline stages; the whole pipeline stalls when ``o`` is not ready, so ``i.ready`` follows
+    Two pipeline stages; the weights are constants, so each product is a sum of shifted copies of its
+    input in logic, not a multiplier: a multiplier is a fixed site, and routing to one far away was
+    the sensor's slowest path on the ECP5. The whole pipeline stalls when ``o`` is not ready, so ``i.ready`` follows
     ``o.ready`` combinationally. Markers pass through unchanged; geometry is not checked here.
 
     Attributes
@@ -29,6 +31,15 @@ class RGBToGray(wiring.Component):
         wr, wg, wb = WEIGHTS
         p = Pipeline(m, self.i, self.o)
         px = self.i.payload
-        s1 = p.stage(r=px.data.r * wr, g=px.data.g * wg, b=px.data.b * wb, sof=px.sof, eol=px.eol)
+        s1 = p.stage(r=_times(px.data.r, wr), g=_times(px.data.g, wg), b=_times(px.data.b, wb),
+                     sof=px.sof, eol=px.eol)
         p.output(data=(s1.r + s1.g + s1.b + 128) >> 8, sof=s1.sof, eol=s1.eol)
         return m
+
+
+def _times(value, weight):
+    """``value · weight`` for a constant ``weight`` as a balanced sum of ``value`` shifted to its set bits."""
+    terms = [Value.cast(value) << k for k in range(weight.bit_length()) if weight >> k & 1]
+    while len(terms) > 1:
+        terms = [a + b for a, b in zip(terms[0::2], terms[1::2])] + terms[len(terms) & ~1:]
+    return terms[0]
