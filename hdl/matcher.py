@@ -232,7 +232,7 @@ class Matcher(wiring.Component):
         nxt = Signal(range(max(G, 2)))               # group the next feature goes to (1 bit at least)
         job = Signal(JobLayout())
         grps = self._groups
-        free = ~_select(nxt, [grp.busy for grp in grps])          # of group `nxt`
+        free = _select(nxt, [grp.free for grp in grps])           # of group `nxt`
         loading = _select(nxt, [grp.loading for grp in grps])
         for j, grp in enumerate(grps):
             m.d.comb += [grp.job.eq(job), grp.word.eq(self.mem.resp.payload),

@@ -81,6 +81,8 @@ class SSDGroup(wiring.Component):
     ``25 · ⌈57/lanes⌉ · 8`` cycles (3,000 for 4 lanes, the paper's figure), keeping the running
     minimum (first in raster order) and storing every SSD. Pass 2 reads the stored surface back,
     ``lanes`` SSDs per cycle, for the second-best score and the eight neighbours of the minimum.
+    Template and search area are double-buffered: the next job loads while one is computed, so a
+    group takes its passes' time per feature, not the load's as well.
 
     Parameters
     ----------
@@ -98,14 +100,17 @@ class SSDGroup(wiring.Component):
     job : In(JobLayout())
         Taken at ``start``.
     start : In(1)
-        Pulse while idle: take ``job`` and load its template and search area from ``word``.
+        Pulse while ``free``: take ``job`` and load its template and search area from ``word``.
     word, word_valid : In(32), In(1)
         The SRAM words of the job, in order: 8 template rows of 3 words from word
         ``(x − 4) // 4``, then 32 search rows of 16 words from word ``sx / 4``.
     loading : Out(1)
         Words of the job are still expected.
+    free : Out(1)
+        A job may start: the loader is idle and a bank is free (the job before may still be
+        computed).
     busy : Out(1)
-        A job is loading, being computed, or its result is not taken yet.
+        A job is loading, loaded, being computed, or its result is not taken yet.
     result : Out(stream.Signature(MatchLayout()))
     """
 
@@ -116,17 +121,18 @@ class SSDGroup(wiring.Component):
         self.n_groups, self.ports = group_geometry(lanes)
         super().__init__({
             "job": In(JobLayout()), "start": In(1), "word": In(32), "word_valid": In(1),
-            "loading": Out(1), "busy": Out(1), "result": Out(stream.Signature(MatchLayout())),
+            "loading": Out(1), "free": Out(1), "busy": Out(1), "result": Out(stream.Signature(MatchLayout())),
         })
 
     def elaborate(self, platform):
         m = Module()
-        job = Signal(JobLayout())
+        job = Signal(JobLayout())                   # the job being computed
         mem = self._memories(m)
-        load = self._loader(m, job, mem)
+        load = self._loader(m, mem)
         p1 = self._pass1(m, mem)
         p2 = self._pass2(m, mem, p1)
-        self._control(m, job, mem, load, p1, p2)
+        computing = self._compute_control(m, job, mem, p1, p2, load)
+        self._load_control(m, load, computing)
         res = self.result
         m.d.comb += [
             res.payload.x.eq(job.x), res.payload.y.eq(job.y),
@@ -138,8 +144,10 @@ class SSDGroup(wiring.Component):
 
     def _memories(self, m):
         """The template, the search area (one block RAM per read port) and the SSD surface."""
-        m.submodules.template = tmem = Memory(shape=8 * T, depth=T, init=[])
-        m.submodules.search = smem = Memory(shape=32, depth=SH * WORDS_PER_ROW, init=[])
+        # Template and search area twice (banks selected by the top address bit): one job loads while
+        # the one before is computed.
+        m.submodules.template = tmem = Memory(shape=8 * T, depth=2 * T, init=[])
+        m.submodules.search = smem = Memory(shape=32, depth=2 * SH * WORDS_PER_ROW, init=[])
         m.submodules.surface = fmem = Memory(shape=self.lanes * SSD_BITS, depth=NV * self.n_groups, init=[])
         # Local names first: Amaranth names a port's signals (and a signal) after the variable it is
         # assigned to, and the waveforms should show them.
@@ -147,16 +155,21 @@ class SSDGroup(wiring.Component):
         t_rd, f_rd = tmem.read_port(), fmem.read_port()
         s_rd = [smem.read_port() for _ in range(self.ports)]     # the byte-window copies of the search area
         f_addr = Signal(range(NV * self.n_groups))
-        return SimpleNamespace(t_wr=t_wr, s_wr=s_wr, f_wr=f_wr, t_rd=t_rd, f_rd=f_rd, s_rd=s_rd, f_addr=f_addr)
+        bank = Signal()                             # the bank being computed; the other one loads
+        return SimpleNamespace(t_wr=t_wr, s_wr=s_wr, f_wr=f_wr, t_rd=t_rd, f_rd=f_rd, s_rd=s_rd, f_addr=f_addr,
+                               bank=bank)
 
-    def _loader(self, m, job, mem):
-        """Loading: template rows are aligned to the feature as they arrive; search words stored as is."""
-        ld = SimpleNamespace(row=Signal(range(SH), name="ld_row"), word=Signal(range(WORDS_PER_ROW), name="ld_word"),
+    def _loader(self, m, mem):
+        """Loading into the bank not computed: template rows are aligned to the feature as they arrive;
+        search words stored as is."""
+        ld = SimpleNamespace(job=Signal(JobLayout(), name="ld_job"),
+                             row=Signal(range(SH), name="ld_row"), word=Signal(range(WORDS_PER_ROW), name="ld_word"),
                              search=Signal(name="ld_search"), t_acc=Signal(64, name="t_acc"),
-                             s_addr=Signal(range(SH * WORDS_PER_ROW), name="s_addr"))
+                             s_addr=Signal(range(SH * WORDS_PER_ROW), name="s_addr"), full=Signal(name="ld_full"))
         m.d.comb += [
-            mem.t_wr.addr.eq(ld.row), mem.s_wr.addr.eq(ld.s_addr), mem.s_wr.data.eq(self.word),
-            mem.t_wr.data.eq((Cat(ld.t_acc, self.word) >> (job.x[:2] * 8))[:8 * T]),
+            mem.t_wr.addr.eq(Cat(ld.row[:3], ~mem.bank)), mem.s_wr.addr.eq(Cat(ld.s_addr, ~mem.bank)),
+            mem.s_wr.data.eq(self.word),
+            mem.t_wr.data.eq((Cat(ld.t_acc, self.word) >> (ld.job.x[:2] * 8))[:8 * T]),
             mem.t_wr.en.eq(self.loading & self.word_valid & ~ld.search & (ld.word == TEMPLATE_WORDS - 1)),
             mem.s_wr.en.eq(self.loading & self.word_valid & ld.search),
         ]
@@ -173,8 +186,8 @@ class SSDGroup(wiring.Component):
         rows = Signal(range(SH + T))
         m.d.comb += rows.eq(v + r)
         for j, port in enumerate(mem.s_rd):
-            m.d.comb += port.addr.eq((rows << 4) + (g << (lane_shift - 2)) + j)
-        m.d.comb += mem.t_rd.addr.eq(r)
+            m.d.comb += port.addr.eq(Cat(((rows << 4) + (g << (lane_shift - 2)) + j)[:9], mem.bank))
+        m.d.comb += mem.t_rd.addr.eq(Cat(r, mem.bank))
 
         s0 = [delayed(f"s0_{n}", val) for n, val in (("valid", issuing), ("v", v), ("g", g), ("r", r))]
         # Stage 0b: the row segment and template row are out of the memories and registered (a block
@@ -282,14 +295,12 @@ class SSDGroup(wiring.Component):
         drained = ~reading & ~q1_valid & ~q2_valid & ~q3_valid & ~q4_valid
         return SimpleNamespace(v2=v2, g2=g2, pu=pu, pv=pv, reading=reading, second=second, nb=nb, drained=drained)
 
-    def _control(self, m, job, mem, ld, p1, p2):
-        """The group's states: take a job, load it, pass 1, pass 2, offer the result."""
-        L, G = self.lanes, self.n_groups
-        res = self.result
-        with m.FSM() as fsm:
+    def _load_control(self, m, ld, computing):
+        """The loader's states: take a job, load it into the free bank, hand it to the computing side."""
+        with m.FSM(name="load") as fsm:
             with m.State("IDLE"):
                 with m.If(self.start):
-                    m.d.sync += [job.eq(self.job), ld.row.eq(0), ld.word.eq(0), ld.search.eq(0), ld.s_addr.eq(0)]
+                    m.d.sync += [ld.job.eq(self.job), ld.row.eq(0), ld.word.eq(0), ld.search.eq(0), ld.s_addr.eq(0)]
                     m.next = "LOAD"
             with m.State("LOAD"):
                 with m.If(self.word_valid):
@@ -303,9 +314,28 @@ class SSDGroup(wiring.Component):
                     with m.Else():
                         m.d.sync += ld.s_addr.eq(ld.s_addr + 1)
                         with m.If(ld.s_addr == SH * WORDS_PER_ROW - 1):
-                            m.d.sync += [p1.issuing.eq(1), p1.v.eq(0), p1.g.eq(0), p1.r.eq(0), mem.f_addr.eq(0),
-                                         p1.best.eq(SSD_NONE), p1.bu.eq(0), p1.bv.eq(0)]
-                            m.next = "PASS1"
+                            m.next = "FULL"
+            with m.State("FULL"):                   # until the computing side takes the bank
+                with m.If(~computing):
+                    m.next = "IDLE"
+        # Plain expressions of registers, never comb statements inside the FSM: Icarus does not
+        # evaluate those at time 0, and they stay X until an input of theirs changes.
+        m.d.comb += [ld.full.eq(fsm.ongoing("FULL")), self.loading.eq(fsm.ongoing("LOAD")),
+                     self.free.eq(fsm.ongoing("IDLE"))]
+        return fsm
+
+    def _compute_control(self, m, job, mem, p1, p2, ld):
+        """The computing side's states: take a loaded bank, pass 1, pass 2, offer the result. Returns
+        its flag of a job in hand."""
+        L, G = self.lanes, self.n_groups
+        res = self.result
+        with m.FSM(name="compute") as fsm:
+            with m.State("IDLE"):
+                with m.If(ld.full):
+                    m.d.sync += [job.eq(ld.job), mem.bank.eq(~mem.bank),
+                                 p1.issuing.eq(1), p1.v.eq(0), p1.g.eq(0), p1.r.eq(0), mem.f_addr.eq(0),
+                                 p1.best.eq(SSD_NONE), p1.bu.eq(0), p1.bv.eq(0)]
+                    m.next = "PASS1"
             with m.State("PASS1"):
                 with m.If(p1.issuing):
                     m.d.sync += p1.r.eq(p1.r + 1)
@@ -334,9 +364,9 @@ class SSDGroup(wiring.Component):
                 with m.If(res.ready):
                     m.d.sync += res.valid.eq(0)
                     m.next = "IDLE"
-        # Outputs are plain expressions of registers, never comb statements inside the FSM: Icarus
-        # does not evaluate those at time 0, and they stay X until an input of theirs changes.
-        m.d.comb += [self.busy.eq(~fsm.ongoing("IDLE")), self.loading.eq(fsm.ongoing("LOAD"))]
+        computing = Signal()
+        m.d.comb += [computing.eq(~fsm.ongoing("IDLE")), self.busy.eq(computing | ~self.free)]
+        return computing
 
     def _squares(self, m, diffs, squares, stage):
         """Register ``squares[k] = diffs[k]²`` from the ``diffs`` of pipeline stage ``stage`` (its
