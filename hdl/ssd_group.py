@@ -297,7 +297,7 @@ class SSDGroup(wiring.Component):
 
     def _load_control(self, m, ld, computing):
         """The loader's states: take a job, load it into the free bank, hand it to the computing side."""
-        with m.FSM(name="load") as fsm:
+        with m.FSM(name="fsm_load") as fsm:
             with m.State("IDLE"):
                 with m.If(self.start):
                     m.d.sync += [ld.job.eq(self.job), ld.row.eq(0), ld.word.eq(0), ld.search.eq(0), ld.s_addr.eq(0)]
@@ -329,7 +329,7 @@ class SSDGroup(wiring.Component):
         its flag of a job in hand."""
         L, G = self.lanes, self.n_groups
         res = self.result
-        with m.FSM(name="compute") as fsm:
+        with m.FSM(name="fsm_compute") as fsm:
             with m.State("IDLE"):
                 with m.If(ld.full):
                     m.d.sync += [job.eq(ld.job), mem.bank.eq(~mem.bank),

@@ -23,7 +23,8 @@ WAIVED = {
 #: DECLFILENAME is waived for submodules, which Amaranth writes into their top's file as ``<top>.<sub>``.
 #: UNUSEDSIGNAL is also waived for the reset input of lib.cdc synchronisers (modules with ``stage1``):
 #: Amaranth passes the domain's reset to them although their flops are reset-less on purpose.
-#: CASEINCOMPLETE is waived for the case statements of Amaranth FSMs (``casez (fsm_state)``): the state
+#: CASEINCOMPLETE is waived for the case statements of Amaranth FSMs (``casez (fsm_state)``, or
+#: ``fsm_<name>_state`` for FSMs named ``fsm_<name>``, as the group's two): the state
 #: register only ever holds the encodings of declared states, and the others keep every value.
 
 def _inputs(text):
@@ -52,7 +53,7 @@ def lint(path, binary, env):
         tag, where, msg = m.groups()
         if tag in WAIVED:
             continue
-        if tag == "CASEINCOMPLETE" and "casez (fsm_state)" in source[int(where.split(":")[1]) - 1]:
+        if tag == "CASEINCOMPLETE" and re.search(r"casez \(fsm\w*_state\)", source[int(where.split(":")[1]) - 1]):
             continue                                      # an Amaranth FSM: other encodings never occur
         if tag == "DECLFILENAME" and re.search(rf"MODULE name: '{re.escape(path.stem)}\.", msg):
             continue                                      # Amaranth names submodules <top>.<sub>
