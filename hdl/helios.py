@@ -16,6 +16,7 @@ from amaranth.lib.cdc import ResetSynchronizer
 from amaranth.lib.wiring import connect
 from amaranth.vendor import XilinxPlatform
 
+from heliovision.hdl.model.matcher import GROUPS
 from heliovision.hdl.sensor import VisionSensor
 from heliovision.hdl.sram import ADDR_BITS
 from heliovision.hdl.zbt import PINS, ZBTBus
@@ -148,7 +149,7 @@ class HeliosTop(Elaboratable):
     sensor (the reset value, 3, is that of the bare part).
     """
 
-    def __init__(self, width=640, height=480, groups=4, lanes=4):
+    def __init__(self, width=640, height=480, groups=GROUPS, lanes=4):
         self.sensor = VisionSensor(width, height, groups, lanes)
 
     def elaborate(self, platform):

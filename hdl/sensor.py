@@ -17,6 +17,7 @@ from heliovision.hdl.harris import Harris
 from heliovision.hdl.matcher import Matcher
 from heliovision.hdl.model.colour_class import MAX_CLASSES
 from heliovision.hdl.model.frame_store import slot_geometry
+from heliovision.hdl.model.matcher import GROUPS
 from heliovision.hdl.pipeline import registered, registered_below
 from heliovision.hdl.pixel import PixelLayout, RGBLayout, pixel_stream
 from heliovision.hdl.rank import RankTransform
@@ -32,9 +33,9 @@ MATCH_WORDS = regs.MATCH_WORDS
 assert MATCH_WORDS == -(-MatchLayout().size // 32), "hdl/regs.py disagrees with MatchLayout"
 BUS_ADDR_BITS = 8
 #: The correlator that sustains the paper's 2,636 features per frame at 60 fps (``docs/matcher.md``):
-#: seven 4-lane groups, three squaring with DSP48s and four from block-RAM tables, so that neither
+#: six 4-lane groups, two squaring with DSP48s and four from block-RAM tables, so that neither
 #: the XC4VFX60's 128 DSP48s nor its 232 RAMB16s run out.
-PAPER_60FPS = {"groups": 7, "lanes": 4, "squares": ("multiplier",) * 3 + ("table",) * 4}
+PAPER_60FPS = {"groups": 6, "lanes": 4, "squares": ("multiplier",) * 2 + ("table",) * 4}
 #: Cycles the frame gate waits for the cores to finish a frame before it admits the next anyway.
 GATE_TIMEOUT = 1 << 20
 
@@ -81,7 +82,7 @@ class VisionSensor(wiring.Component):
         The image chosen by register TAP (``hdl/tap.py``), whole frames; never stalls the sensor.
     """
 
-    def __init__(self, width=640, height=480, groups=4, lanes=4, camera=True, addr_bits=ADDR_BITS,
+    def __init__(self, width=640, height=480, groups=GROUPS, lanes=4, camera=True, addr_bits=ADDR_BITS,
                  match_fifo=4096, streak_fifo=2048, tap_fifo=512, squares="table", histogram=True):
         self.width, self.height, self.groups, self.lanes = width, height, groups, lanes
         self.histogram = histogram

@@ -142,7 +142,7 @@ def _video(path, limit):
 CLOCK_HZ = 100_000_000
 
 
-def run(frames, config=None, backend="model", groups=4, lanes=4, tap=None, fps=30.0, **params):
+def run(frames, config=None, backend="model", groups=matcher.GROUPS, lanes=4, tap=None, fps=30.0, **params):
     """The sensor on ``frames`` (a sequence of equal-size RGB arrays): a :class:`Run`; frames that
     are not uint8 ``(H, W, 3)`` of one shape, an unknown backend or tap image raise ``ValueError``.
 

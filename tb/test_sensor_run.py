@@ -174,7 +174,7 @@ def test_sensor_freerun_unknown_tap_code_is_off(sim):
 
 @pytest.mark.long
 def test_sensor_freerun_vga(sim):
-    """Three full 640×480 frames through the default sensor (4 × 4 correlator) at 30 fps, with the
+    """Three full 640×480 frames through the default sensor (3 × 4 correlator) at 30 fps, with the
     paper's feature count: matches and streaks equal the model (``make sim``: a VGA build and about
     ten million cycles)."""
     from tb.bench.sensor import scene as vga_scene
@@ -182,7 +182,7 @@ def test_sensor_freerun_vga(sim):
     frames, threshold = vga_scene()
     cfg = sensor.Config(threshold, CLASSES)
     want = sensor.run(frames, cfg)
-    got = sensor.run(frames, cfg, sim, groups=4, lanes=4, fps=30)
+    got = sensor.run(frames, cfg, sim, fps=30)
     _check(got, want, "VGA ")
     assert all(len(f.matches) > 1000 for f in got.frames[1:])
 

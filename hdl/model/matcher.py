@@ -15,6 +15,9 @@ SW, SH = 64, 32         # search area: 16 words of 4 pixels by 32 rows (one 2 KB
 NU, NV = SW - T + 1, SH - T + 1      # 57 × 25 template positions
 SSD_BITS = 22           # 64 · 255² < 2²²
 SSD_NONE = (1 << SSD_BITS) - 1       # "no such position" (neighbour outside the search area)
+#: The default sensor's correlator: groups of 4 lanes, enough for the paper's 2,636 features per frame
+#: at 30 fps and 100 MHz (``docs/matcher.md``, "Organisations").
+GROUPS = 3
 
 PAIR_DTYPE = np.dtype([
     ("x", np.uint16), ("y", np.uint16), ("x2", np.uint16), ("y2", np.uint16),

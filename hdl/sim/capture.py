@@ -14,6 +14,7 @@ import dataclasses
 import numpy as np
 
 from heliovision.hdl.model.harris import DEFAULT_THRESHOLD
+from heliovision.hdl.model.matcher import GROUPS
 from heliovision.hdl.model.pixel import frame_to_transfers
 from heliovision.hdl.sim import ZBT_SRAM, freerun
 from heliovision.hdl.sim.payload import pack, pack_rgb_pixels, unpack
@@ -168,7 +169,7 @@ def colour_pipeline(sim, frames=None, table=None, enable=0xFF, pause=None, seed=
     return _capture({"o": StreakLayout(width, height)}, result)
 
 
-def sensor(sim, frames, writes, groups=4, lanes=4, frame_cycles=0, pause=None, seed=1, max_cycles=None, spec=None,
+def sensor(sim, frames, writes, groups=GROUPS, lanes=4, frame_cycles=0, pause=None, seed=1, max_cycles=None, spec=None,
            **params):
     """The integrated sensor (:class:`heliovision.hdl.sim.harness.SensorRun`) on RGB frames.
 

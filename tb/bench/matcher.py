@@ -12,8 +12,8 @@ from tb.bench.simulate import measure
 from tb.synth import synthesise
 
 CLOCK = 100e6
-# (4, 7): the correlator of the sensor's PAPER_60FPS configuration
-ORGANISATIONS = [(4, g) for g in (1, 2, 3, 4, 7)] + [(8, 1)] + [(16, g) for g in (1, 2, 3, 4)]
+# (4, 3): the default sensor's correlator; (4, 6): that of the sensor's PAPER_60FPS configuration
+ORGANISATIONS = [(4, g) for g in (1, 2, 3, 4, 6)] + [(8, 1)] + [(16, g) for g in (1, 2, 3, 4)]
 FIGURES = {}
 for _l, _g in ORGANISATIONS:
     FIGURES[f"matcher.l{_l}_g{_g}.cycles_per_feature"] = (

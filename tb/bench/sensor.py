@@ -5,7 +5,7 @@ interrupt, and the match-FIFO depth that load needs, for the default and the lar
 import numpy as np
 
 from heliovision.hdl import regs
-from heliovision.hdl.model import harris
+from heliovision.hdl.model import harris, matcher
 from heliovision.hdl.model.rgb2gray import rgb2gray
 from heliovision.sw import sensor
 from tb import images
@@ -13,7 +13,7 @@ from tb import images
 CLOCK = sensor.CLOCK_HZ
 W, H = 640, 480
 FEATURES = 2636
-ORGANISATIONS = {"default": (4, 4), "largest": (4, 16)}
+ORGANISATIONS = {"default": (matcher.GROUPS, 4), "largest": (4, 16)}
 FIGURES = {"sensor.features_per_frame": "features detected per frame in the bench scene (the paper: 2,636)"}
 for _name, (_g, _l) in ORGANISATIONS.items():
     _k = f"sensor.{_name}"
