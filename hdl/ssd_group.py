@@ -131,7 +131,8 @@ class SSDGroup(wiring.Component):
         load = self._loader(m, mem)
         p1 = self._pass1(m, mem)
         p2 = self._pass2(m, mem, p1)
-        computing = self._compute_control(m, job, mem, p1, p2, load)
+        p3 = self._neighbours(m, mem, p1, p2)
+        computing = self._compute_control(m, job, mem, p1, p2, p3, load)
         self._load_control(m, load, computing)
         res = self.result
         m.d.comb += [
@@ -139,7 +140,7 @@ class SSDGroup(wiring.Component):
             res.payload.x2.eq(job.sx + p1.bu + T_OFF), res.payload.y2.eq(job.sy + p1.bv + T_OFF),
             res.payload.ssd.eq(p1.best), res.payload.second.eq(p2.second),
         ]
-        m.d.comb += [getattr(res.payload, k).eq(reg) for k, reg in p2.nb.items()]
+        m.d.comb += [getattr(res.payload, k).eq(reg) for k, reg in zip(NEIGHBOURS, p3.nb)]
         return m
 
     def _memories(self, m):
@@ -237,33 +238,34 @@ class SSDGroup(wiring.Component):
         with m.If(done4):
             m.d.sync += mem.f_addr.eq(mem.f_addr + 1)
         # Stage 5: the lanes' minimum is registered before it meets the running minimum (timing).
-        done5, lmin, lvalid, lidx, v5, g5 = (delayed(f"pass1_{n}", val) for n, val in
-                                             zip(("done", "min", "valid", "index", "v", "g"),
-                                                 (done4, *_argmin(m, lanes, "pass1"), v4, g4)))
+        done5, lmin, lvalid, lidx, v5, g5, addr5 = (
+            delayed(f"pass1_{n}", val) for n, val in zip(("done", "min", "valid", "index", "v", "g", "addr"),
+                                                         (done4, *_argmin(m, lanes, "pass1"), v4, g4, mem.f_addr)))
+        best_addr = Signal.like(mem.f_addr, name="best_addr")         # the surface word of the minimum
         with m.If(done5 & lvalid & (lmin < best)):
-            m.d.sync += [best.eq(lmin), bu.eq((g5 << lane_shift) | lidx), bv.eq(v5)]
+            m.d.sync += [best.eq(lmin), bu.eq((g5 << lane_shift) | lidx), bv.eq(v5), best_addr.eq(addr5)]
         # The last SSDs have left stage 5 when every stage is idle.
         drained = ~issuing & ~s0[0] & ~s1[0] & ~s1b[0] & ~s2[0] & ~s2b[0] & ~s3_valid & ~done4 & ~done5
         for valid in sq_valids:
             drained &= ~valid
-        return SimpleNamespace(v=v, g=g, r=r, issuing=issuing, best=best, bu=bu, bv=bv, drained=drained)
+        return SimpleNamespace(v=v, g=g, r=r, issuing=issuing, best=best, bu=bu, bv=bv, best_addr=best_addr,
+                               drained=drained)
 
     def _pass2(self, m, mem, p1):
-        """Pass 2: the stored surface, one word (lanes SSDs) per cycle, for ``second`` and the minimum's
-        eight neighbours.
+        """Pass 2: the stored surface, one word (lanes SSDs) per cycle, for ``second``.
 
-        Which lanes are the minimum's neighbours depends only on the position counters: it is decided
-        in the cycle of the read and follows the word down the pipeline. The word is registered out of
-        the RAM (q2), the lanes' tree of minima halfway down (q3) and its minimum (q4) before it meets
-        `second` (timing).
+        Which lanes lie outside the minimum's 3 × 3 neighbourhood depends only on the position
+        counters: it is decided in the cycle of the read and follows the word down the pipeline. The
+        word is registered out of the RAM (q2), the lanes' tree of minima halfway down (q3) and its
+        minimum (q4) before it meets `second` (timing).
         """
         L, G = self.lanes, self.n_groups
         lane_shift = L.bit_length() - 1
         delayed = partial(registered, m)
         v2, g2 = Signal(range(NV)), Signal(range(G))
         # The read position relative to the minimum is counted, not subtracted: lane 0's column
-        # offset pu = (g2 << lane_shift) − bu and the row offset pv = v2 − bv, so every neighbour and
-        # distance decision below is a comparison with a constant (timing).
+        # offset pu = (g2 << lane_shift) − bu and the row offset pv = v2 − bv, so every distance
+        # decision below is a comparison with a constant (timing).
         pu, pv = Signal(signed(8)), Signal(signed(7))
         reading = Signal()
         q1_valid = delayed("q1_valid", reading)
@@ -272,10 +274,10 @@ class SSDGroup(wiring.Component):
         q4_valid = delayed("q4_valid", q3_valid)
         m.d.comb += [mem.f_wr.addr.eq(mem.f_addr), mem.f_rd.addr.eq(mem.f_addr)]
         word = Signal.like(mem.f_rd.data, name="surface_word")
-        with m.If(q1_valid):
+        word_load = Signal()                        # the word out of the RAM is pass 2's or pass 3's
+        with m.If(q1_valid | word_load):
             m.d.sync += word.eq(mem.f_rd.data)
         second = Signal(SSD_BITS)
-        nb = {k: Signal(SSD_BITS, name=k) for k in NEIGHBOURS}
         cands = []
         for ln in range(L):
             inside = g2 <= (NU - 1 - ln) >> lane_shift                  # (g2 << lane_shift) + ln < NU
@@ -283,17 +285,52 @@ class SSDGroup(wiring.Component):
             far = delayed(f"far_{ln}", (pu < -1 - ln) | (pu > 1 - ln) | (pv < -1) | (pv > 1))
             val = word.word_select(ln, SSD_BITS)
             cands.append((val, delayed(f"cand_{ln}", ok & far), Const(0, 1)))
-            for k, (eu, ev) in NEIGHBOURS.items():
-                at = delayed(f"at_{k}_{ln}", inside & (pu == eu - ln) & (pv == ev))
-                with m.If(q2_valid & delayed(f"at2_{k}_{ln}", at)):
-                    m.d.sync += nb[k].eq(val)
         half = ((L - 1).bit_length() - 1) // 2                         # the tree's levels split 1+1, 2+1, 2+2
         smin, svalid, _ = (delayed(f"pass2_{n}", val) for n, val in zip(("min", "valid", "index"),
                                                                          _argmin(m, cands, "pass2", half)))
         with m.If(q4_valid & svalid & (smin < second)):
             m.d.sync += second.eq(smin)
         drained = ~reading & ~q1_valid & ~q2_valid & ~q3_valid & ~q4_valid
-        return SimpleNamespace(v2=v2, g2=g2, pu=pu, pv=pv, reading=reading, second=second, nb=nb, drained=drained)
+        return SimpleNamespace(v2=v2, g2=g2, pu=pu, pv=pv, reading=reading, second=second, word=word,
+                               word_load=word_load, drained=drained)
+
+    def _neighbours(self, m, mem, p1, p2):
+        """Pass 3: the minimum's eight neighbours, one surface read each, in ``NEIGHBOURS`` order.
+
+        Each neighbour's word address and lane follow from the minimum's word and lane; its SSD,
+        or ``SSD_NONE`` where it lies outside the search area, is shifted into a chain of registers
+        that holds the eight in order after the last: one lane multiplexer for all of them, not one
+        per neighbour register (most of pass 2's logic when it kept them).
+        """
+        L, G = self.lanes, self.n_groups
+        lane_shift = L.bit_length() - 1
+        delayed = partial(registered, m)
+        k = Signal(range(len(NEIGHBOURS)), name="nb_k")
+        issuing = Signal(name="nb_issuing")
+        # A constant table indexed by k, an expression (a comb Switch stays X under Icarus until k moves)
+        eu, ev = (Cat(*(Const(d[axis], signed(2)) for d in NEIGHBOURS.values())).word_select(k, 2).as_signed()
+                  for axis in (0, 1))
+        col, row = p1.bu + eu, p1.bv + ev
+        lane_at = p1.bu[:lane_shift] + eu            # −1 … L: the word before, this word, the word after
+        lane, inside = Signal(range(L), name="nb_lane"), Signal(name="nb_inside")
+        sent = Signal(name="nb_sent")               # mem.f_addr holds neighbour k − 1's word
+        with m.If(issuing):
+            m.d.sync += [mem.f_addr.eq(p1.best_addr + Mux(ev == 0, 0, Mux(ev[1], -G, G)) + (lane_at >> lane_shift)),
+                         lane.eq(lane_at[:lane_shift]),
+                         inside.eq((col >= 0) & (col < NU) & (row >= 0) & (row < NV)), k.eq(k + 1)]
+            with m.If(k == len(NEIGHBOURS) - 1):
+                m.d.sync += issuing.eq(0)
+        m.d.sync += sent.eq(issuing)
+        m.d.comb += p2.word_load.eq(delayed("nb_out", sent))        # the RAM's output, registered
+        shift = delayed("nb_shift", p2.word_load)
+        lane2, inside2 = (delayed(f"nb_{n}2", delayed(f"nb_{n}1", val))
+                          for n, val in (("lane", lane), ("inside", inside)))
+        nb = [Signal(SSD_BITS, name=name) for name in NEIGHBOURS]
+        with m.If(shift):
+            m.d.sync += [a.eq(b) for a, b in zip(nb, nb[1:])]
+            m.d.sync += nb[-1].eq(Mux(inside2, p2.word.word_select(lane2, SSD_BITS), SSD_NONE))
+        drained = ~issuing & ~sent & ~p2.word_load & ~shift
+        return SimpleNamespace(k=k, issuing=issuing, nb=nb, drained=drained)
 
     def _load_control(self, m, ld, computing):
         """The loader's states: take a job, load it into the free bank, hand it to the computing side."""
@@ -324,9 +361,9 @@ class SSDGroup(wiring.Component):
                      self.free.eq(fsm.ongoing("IDLE"))]
         return fsm
 
-    def _compute_control(self, m, job, mem, p1, p2, ld):
-        """The computing side's states: take a loaded bank, pass 1, pass 2, offer the result. Returns
-        its flag of a job in hand."""
+    def _compute_control(self, m, job, mem, p1, p2, p3, ld):
+        """The computing side's states: take a loaded bank, pass 1, pass 2, the neighbours, offer the
+        result. Returns its flag of a job in hand."""
         L, G = self.lanes, self.n_groups
         res = self.result
         with m.FSM(name="fsm_compute") as fsm:
@@ -348,7 +385,6 @@ class SSDGroup(wiring.Component):
                 with m.If(p1.drained):
                     m.d.sync += [p2.reading.eq(1), mem.f_addr.eq(0), p2.v2.eq(0), p2.g2.eq(0),
                                  p2.second.eq(SSD_NONE), p2.pu.eq(-p1.bu), p2.pv.eq(-p1.bv)]
-                    m.d.sync += [reg.eq(SSD_NONE) for reg in p2.nb.values()]
                     m.next = "PASS2"
             with m.State("PASS2"):
                 with m.If(p2.reading):
@@ -358,6 +394,10 @@ class SSDGroup(wiring.Component):
                         with m.If(p2.v2 == NV - 1):
                             m.d.sync += p2.reading.eq(0)
                 with m.If(p2.drained):
+                    m.d.sync += [p3.issuing.eq(1), p3.k.eq(0)]
+                    m.next = "NEIGHBOURS"
+            with m.State("NEIGHBOURS"):
+                with m.If(p3.drained):
                     m.d.sync += res.valid.eq(1)
                     m.next = "RESULT"
             with m.State("RESULT"):

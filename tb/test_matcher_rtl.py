@@ -26,7 +26,8 @@ def scenario(cfg):
     with uniform noise of ±``noise`` added (0: exact copies, so periodic images give tied SSDs).
     Features are the Harris model's (at most ``max_features`` per frame, strongest kept in raster
     order), or with ``random_features`` that many random positions anywhere in (and some outside)
-    the frame plus its four corners. The last frame has none: no pair would use them.
+    the frame plus its four corners, or ``features``, the same positions in every frame. The last
+    frame has none: no pair would use them.
     """
     w, h = cfg["size"]
     rng = np.random.default_rng(cfg["seed"])
@@ -39,7 +40,9 @@ def scenario(cfg):
         frames.append(np.clip(crop + rng.integers(-noise, noise + 1, crop.shape), 0, 255).astype(np.uint8))
     feats = []
     for frame in frames[:-1]:
-        if cfg.get("random_features"):
+        if cfg.get("features"):
+            feats.append(np.array(cfg["features"], np.int64))
+        elif cfg.get("random_features"):
             k = cfg["random_features"]
             xy = np.stack([rng.integers(0, w + 3, k), rng.integers(0, h + 3, k)], -1)
             corners = [[0, 0], [w - 1, 0], [0, h - 1], [w - 1, h - 1], [4, 4], [w - 4, h - 4], [3, 4]]
@@ -236,6 +239,14 @@ def test_rtl_ties_and_late_features(sim):
 def test_rtl_features_at_borders_and_corners(sim):
     """Random positions everywhere (some outside the frame), clamped search areas on every side."""
     _sim(sim, SMALL, 2, 8, 16, frames=2, kind="noise", random_features=9, pattern="random", seed=81)
+
+
+def test_rtl_matches_at_the_corners_of_their_search_areas(sim):
+    """Unmoved textured frames, features whose matches lie at the corners of their (clamped) search
+    areas, u = 0 or 56 and v = 0 or 24 in a 70 × 40 frame: the neighbours beyond are outside
+    (``SSD_NONE``), those inside are read from the surface's first and last words and rows."""
+    _sim(sim, SMALL, 2, 8, 16, frames=2, shift=[0, 0], features=[[4, 4], [64, 4], [4, 36], [64, 36], [33, 20]],
+         pattern="random", seed=88)
 
 
 @pytest.mark.slow_on_icarus
