@@ -47,6 +47,11 @@ def group_geometry(lanes):
     return -(-NU // lanes), lanes // 4 + 2
 
 
+def _halfway(lanes):
+    """The level registered in a ``lanes``-wide tree of minima: its levels split 1+1, 2+1, 2+2."""
+    return ((lanes - 1).bit_length() - 1) // 2
+
+
 def _argmin(m, items, name, register_level=None):
     """Tree minimum of ``(value, valid, index)`` triples; of equal values the earlier item wins.
 
@@ -237,15 +242,19 @@ class SSDGroup(wiring.Component):
         m.d.comb += [mem.f_wr.data.eq(Cat(*ssd4)), mem.f_wr.en.eq(done4)]
         with m.If(done4):
             m.d.sync += mem.f_addr.eq(mem.f_addr + 1)
-        # Stage 5: the lanes' minimum is registered before it meets the running minimum (timing).
+        # Stage 5: the lanes' tree of minima is registered halfway down (4b) and at its minimum (5)
+        # before it meets the running minimum (timing).
+        tree = _argmin(m, lanes, "pass1", _halfway(L))
+        done4b, v4b, g4b, addr4b = (delayed(f"pass1b_{n}", val) for n, val in
+                                    zip(("done", "v", "g", "addr"), (done4, v4, g4, mem.f_addr)))
         done5, lmin, lvalid, lidx, v5, g5, addr5 = (
             delayed(f"pass1_{n}", val) for n, val in zip(("done", "min", "valid", "index", "v", "g", "addr"),
-                                                         (done4, *_argmin(m, lanes, "pass1"), v4, g4, mem.f_addr)))
+                                                         (done4b, *tree, v4b, g4b, addr4b)))
         best_addr = Signal.like(mem.f_addr, name="best_addr")         # the surface word of the minimum
         with m.If(done5 & lvalid & (lmin < best)):
             m.d.sync += [best.eq(lmin), bu.eq((g5 << lane_shift) | lidx), bv.eq(v5), best_addr.eq(addr5)]
         # The last SSDs have left stage 5 when every stage is idle.
-        drained = ~issuing & ~s0[0] & ~s1[0] & ~s1b[0] & ~s2[0] & ~s2b[0] & ~s3_valid & ~done4 & ~done5
+        drained = ~issuing & ~s0[0] & ~s1[0] & ~s1b[0] & ~s2[0] & ~s2b[0] & ~s3_valid & ~done4 & ~done4b & ~done5
         for valid in sq_valids:
             drained &= ~valid
         return SimpleNamespace(v=v, g=g, r=r, issuing=issuing, best=best, bu=bu, bv=bv, best_addr=best_addr,
@@ -285,9 +294,8 @@ class SSDGroup(wiring.Component):
             far = delayed(f"far_{ln}", (pu < -1 - ln) | (pu > 1 - ln) | (pv < -1) | (pv > 1))
             val = word.word_select(ln, SSD_BITS)
             cands.append((val, delayed(f"cand_{ln}", ok & far), Const(0, 1)))
-        half = ((L - 1).bit_length() - 1) // 2                         # the tree's levels split 1+1, 2+1, 2+2
         smin, svalid, _ = (delayed(f"pass2_{n}", val) for n, val in zip(("min", "valid", "index"),
-                                                                         _argmin(m, cands, "pass2", half)))
+                                                                         _argmin(m, cands, "pass2", _halfway(L))))
         with m.If(q4_valid & svalid & (smin < second)):
             m.d.sync += second.eq(smin)
         drained = ~reading & ~q1_valid & ~q2_valid & ~q3_valid & ~q4_valid
