@@ -85,7 +85,7 @@ class SSDGroup(wiring.Component):
     Pass 1 visits rows of positions v = 0…24, groups of ``lanes`` positions, template rows 0…7:
     ``25 · ⌈57/lanes⌉ · 8`` cycles (3,000 for 4 lanes, the paper's figure), keeping the running
     minimum (first in raster order) and storing every SSD. Pass 2 reads the stored surface back,
-    ``lanes`` SSDs per cycle, for the second-best score and the eight neighbours of the minimum.
+    ``lanes`` SSDs per cycle, for the second-best score; pass 3 reads the minimum's eight neighbours.
     Template and search area are double-buffered: the next job loads while one is computed, so a
     group takes its passes' time per feature, not the load's as well.
 
@@ -367,7 +367,6 @@ class SSDGroup(wiring.Component):
         # evaluate those at time 0, and they stay X until an input of theirs changes.
         m.d.comb += [ld.full.eq(fsm.ongoing("FULL")), self.loading.eq(fsm.ongoing("LOAD")),
                      self.free.eq(fsm.ongoing("IDLE"))]
-        return fsm
 
     def _compute_control(self, m, job, mem, p1, p2, p3, ld):
         """The computing side's states: take a loaded bank, pass 1, pass 2, the neighbours, offer the
