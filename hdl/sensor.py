@@ -367,11 +367,13 @@ class VisionSensor(wiring.Component):
 def _to_bank(m, bank, name, fifo):
     """``fifo``'s words to the register bank's ``<name>_data`` through a register slice
     (``<name>_head``), so that the FIFO's block-RAM output does not meet the bank's read multiplexer
-    in one cycle (timing); returns the words held in both, which ``<name>_level`` reads."""
+    in one cycle (timing); returns the words held in both, which ``<name>_level`` reads, registered
+    (the sum of the two levels in front of the read multiplexer was the 1-group sensor's slowest path)."""
     m.submodules[f"{name}_head"] = head = SkidBuffer(fifo.width)
     connect(m, fifo.r_stream, head.i)
     level = Signal(32, name=f"{name}_level")
-    m.d.comb += [level.eq(fifo.level + head.held), getattr(bank, f"{name}_level").eq(level),
+    m.d.sync += level.eq(fifo.level + head.held)
+    m.d.comb += [getattr(bank, f"{name}_level").eq(level),
                  getattr(bank, f"{name}_data").eq(head.o.payload),
                  getattr(bank, f"{name}_data_valid").eq(head.o.valid),
                  head.o.ready.eq(getattr(bank, f"{name}_data_pop"))]
