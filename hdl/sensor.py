@@ -325,19 +325,19 @@ class VisionSensor(wiring.Component):
             m.d.sync += frames_seen.eq(self._colour.frames)
 
     def _status(self, m, bank, status, clear):
-        """Status registers (counters restart at CLEAR by keeping a base) and the interrupt."""
+        """Status registers (counters restart at CLEAR by keeping a base) and the interrupt.
+
+        A counter with a base reads from a register of ``raw − base`` (0 in the cycle after CLEAR), so
+        the subtraction does not share a cycle with the bank's read multiplexer (timing): it counts
+        the events up to the cycle before."""
         error_sources = []
         for name, path, _ in regs.STATUS:
             if path not in status:                      # no camera: its counters read 0
                 continue
             raw = status[path]
-            base = Signal(len(raw), name=f"{name.lower()}_base")
-            value = raw if path.startswith("camera.") or name in ("MATCH_FRAME", "MATCH_FRAME_MATCHES",
-                                                                   "HARRIS_FRAME_FEATURES",
-                                                                   "COLOUR_COUNT") else raw - base
-            if value is not raw:
-                with m.If(clear):
-                    m.d.sync += base.eq(raw)
+            kept = path.startswith("camera.") or name in ("MATCH_FRAME", "MATCH_FRAME_MATCHES",
+                                                           "HARRIS_FRAME_FEATURES", "COLOUR_COUNT")
+            value = raw if kept else _since_clear(m, name.lower(), raw, clear)
             m.d.comb += getattr(bank, name.lower()).eq(value)
             if name in ("CAM_LOST", "CAM_BAD_LINES", "CAM_BAD_FRAMES", "HARRIS_FRAME_ERRORS",
                         "HARRIS_OVERFLOW", "STORE_FRAME_ERRORS", "MATCH_OVERFLOW", "COLOUR_FRAME_ERRORS",
@@ -345,10 +345,8 @@ class VisionSensor(wiring.Component):
                 error_sources.append(raw)
         status["tap.lost"] = self._tap_lost
         for path in ("match.lost", "streak.lost", "tap.lost", "gate.timeouts"):
-            raw, base = status[path], Signal(32, name=f"{path.replace('.', '_')}_base")
-            with m.If(clear):
-                m.d.sync += base.eq(raw)
-            m.d.comb += getattr(bank, path.replace(".", "_")).eq(raw - base)
+            raw, name = status[path], path.replace(".", "_")
+            m.d.comb += getattr(bank, name).eq(_since_clear(m, name, raw, clear))
             if path.endswith(".lost"):
                 error_sources.append(raw)
         m.d.comb += [bank.clear.eq(clear), bank.bus_unmapped.eq(bank.unmapped),
@@ -362,6 +360,16 @@ class VisionSensor(wiring.Component):
         m.d.comb += error.eq(Cat(*changed).any())      # an expression: never X under Icarus at time 0
         m.d.comb += bank.irq_pending_set.eq(Cat(self._irq_matches, self._irq_streaks, error, *self._irq_half))
         m.d.comb += self.irq.eq((bank.irq_pending & bank.irq_enable)[:regs.IRQ_CAUSES].any())
+
+
+def _since_clear(m, name, raw, clear):
+    """Counter ``raw`` since the last ``clear`` (which keeps its value as a base), through a register."""
+    base, value = Signal(len(raw), name=f"{name}_base"), Signal(len(raw), name=f"{name}_since_clear")
+    with m.If(clear):
+        m.d.sync += [base.eq(raw), value.eq(0)]
+    with m.Else():
+        m.d.sync += value.eq(raw - base)
+    return value
 
 
 def _to_bank(m, bank, name, fifo):
