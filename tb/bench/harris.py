@@ -31,8 +31,8 @@ def run():
     size = [640, 480]
     h = measure("verilator", "harris", "heliovision.hdl.harris:Harris",
                 {"width": 640, "height": 480, "nms": True, "fifo_depth": 4096}, "tb.test_harris",
-                size=size, nms=True, threshold=harris_model.DEFAULT_THRESHOLD, kinds=["texture"], pattern="none",
-                seed=1)
+                size=size, nms=True, threshold=harris_model.DEFAULT_THRESHOLD, histogram=True, kinds=["texture"],
+                pattern="none", seed=1)
     r = measure("verilator", "rank", "heliovision.hdl.rank:RankTransform", {"width": 640, "height": 480},
                 "tb.test_rank", size=size, kinds=["texture"], pattern="none", seed=1)
     frame = images.make("texture", 480, 640, 1)
