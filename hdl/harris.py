@@ -143,11 +143,6 @@ class HistogramBin(data.StructLayout):
         super().__init__({"count": spec.HIST_BITS, "frame": spec.HIST_FRAME_BITS})
 
 
-def histogram_layout():
-    """The candidate histogram port: ``HIST_BINS`` :class:`HistogramBin` (``docs/harris.md``)."""
-    return data.ArrayLayout(HistogramBin(), spec.HIST_BINS)
-
-
 class HarrisSuppress(wiring.Component):
     """Threshold and 3×3 non-maximum suppression; emits the response image and the feature words,
     and with ``histogram`` counts the frame's candidates by strength bin."""
@@ -164,7 +159,7 @@ class HarrisSuppress(wiring.Component):
             "overflow": Out(32),
         }
         if histogram:
-            members["frame_histogram"] = Out(histogram_layout())
+            members.update(hist_bin=In(range(spec.HIST_BINS)), hist=Out(HistogramBin()))
         super().__init__(members)
 
     def elaborate(self, platform):
@@ -235,23 +230,25 @@ class HarrisSuppress(wiring.Component):
 
     def _histogram(self, m, hit, bin_, eof):
         """Count candidates by bin (``hit`` in a cycle the pipeline steps, ``bin_`` registered), and
-        publish the counts to ``frame_histogram`` after ``eof``.
+        publish the counts after ``eof``, read through ``hist_bin`` → ``hist``.
 
         The counts are two 16 × 20 memories of LUTs (even and odd bins) with asynchronous reads: a
         candidate's count is read, incremented and written back in its own cycle, so a candidate of the
         same bin in the next cycle reads the written value without forwarding, and the detector never
         waits. One incrementer serves every bin, and the memories' own decoders replace the 31-way
-        multiplexer and 31 enables of counters in flip-flops (a 16-deep LUT memory is one LUT a bit:
-        40 LUTs for both). After the end of a frame a sweep of 16 cycles copies bins 2i and 2i + 1
-        into ``frame_histogram`` and clears them, in the (i + 1)-th cycle after ``eof``; two memories
-        halve the sweep, so that it ends before the next frame's first candidate, which is
-        ``BORDER·(width + 1) ≥ 24`` pixels after that frame's start. After a reset the same sweep
-        only clears (the memories have no reset), and ``frame_histogram`` is 0.
+        multiplexer and 31 enables of counters in flip-flops (a 16-deep LUT memory is one LUT a bit).
+        After the end of a frame a sweep of 16 cycles copies bins 2i and 2i + 1, with the frame's
+        number, into two more 16 × 28 LUT memories, the published histogram, and clears them, in the
+        (i + 1)-th cycle after ``eof``; two memories halve the sweep, so that it ends before the next
+        frame's first candidate, which is ``BORDER·(width + 1) ≥ 24`` pixels after that frame's start.
+        The published bins are read like registers, asynchronously at ``hist_bin``: 31 registers of
+        868 flip-flops would need a 31-way multiplexer behind them (in the sensor, the register
+        bank's, about 800 LUTs). After a reset the same sweep clears both (the memories have no reset).
         """
-        bins, half = spec.HIST_BINS, (spec.HIST_BINS + 1) // 2
+        half = (spec.HIST_BINS + 1) // 2
         assert spec.BORDER * (self.width + 1) >= half, "the sweep would meet the next frame's candidates"
         sweep = Signal(range(half + 1), init=0)             # half: idle; from reset, a clearing sweep
-        publish = Signal()                                  # the sweep copies to frame_histogram
+        publish = Signal()                                  # the sweep publishes (else only clears)
         # sweep != half, kept as a register: the compare selected the memories' address and data on the
         # detector's slowest path (the count's read, increment and write in one cycle)
         sweeping = Signal(init=1)
@@ -259,22 +256,24 @@ class HarrisSuppress(wiring.Component):
         # Frames completed, modulo 256: each published bin carries the frame it counts, so that a
         # reader who reads the bins one by one can tell a histogram that changed while it read.
         completed = Signal(spec.HIST_FRAME_BITS)
-        ports = []
+        counts, published = [], []
         for parity in (0, 1):
             m.submodules[f"hist{parity}"] = mem = Memory(shape=spec.HIST_BITS, depth=half, init=[])
             rd, wr = mem.read_port(domain="comb"), mem.write_port()
             m.d.comb += [rd.addr.eq(Mux(sweeping, sweep, bin_[1:])), wr.addr.eq(rd.addr),
                          wr.data.eq(Mux(sweeping, 0, total)), wr.en.eq(sweeping | (hit & (bin_[0] == parity)))]
-            ports.append(rd)
-        m.d.comb += total.eq(Mux(bin_[0], ports[1].data, ports[0].data) + 1)
+            counts.append(rd)
+            m.submodules[f"published{parity}"] = pub = Memory(shape=HistogramBin(), depth=half, init=[])
+            prd, pwr = pub.read_port(domain="comb"), pub.write_port()
+            m.d.comb += [pwr.addr.eq(sweep), pwr.en.eq(sweeping), prd.addr.eq(self.hist_bin[1:]),
+                         pwr.data.count.eq(Mux(publish, rd.data, 0)), pwr.data.frame.eq(Mux(publish, completed, 0))]
+            published.append(prd)
+        m.d.comb += [total.eq(Mux(bin_[0], counts[1].data, counts[0].data) + 1),
+                     self.hist.eq(Mux(self.hist_bin[0], published[1].data, published[0].data))]
         with m.If(sweeping):
             m.d.sync += sweep.eq(sweep + 1)
             with m.If(sweep == half - 1):
                 m.d.sync += sweeping.eq(0)
-        for k in range(bins):                               # an enable per published pair of counts
-            with m.If(publish & (sweep == k // 2)):
-                m.d.sync += [self.frame_histogram[k].count.eq(ports[k % 2].data),
-                             self.frame_histogram[k].frame.eq(completed)]
         with m.If(eof):
             m.d.sync += [sweep.eq(0), sweeping.eq(1), publish.eq(1), completed.eq(completed + 1)]
 
@@ -304,9 +303,9 @@ class Harris(wiring.Component):
         Feature FIFO entries, at least 4 (one is kept for the end-of-frame record). 4,096 holds more
         than the paper's 2,636 features of a frame even if the consumer takes none during the frame.
     histogram : bool
-        The candidate histogram (default; ``frame_histogram``, ``docs/harris.md``): two 16 × 20-bit
-        LUT memories, an incrementer and 620 + 128 flip-flops of published counts and frame
-        numbers. False leaves it out (and the port).
+        The candidate histogram (default; ``hist_bin``/``hist``, ``docs/harris.md``): two 16 × 20-bit
+        LUT memories of counts, an incrementer and two 16 × 28-bit LUT memories of published counts
+        and frame numbers. False leaves it out (and the ports).
 
     Attributes
     ----------
@@ -322,10 +321,11 @@ class Harris(wiring.Component):
         (it never wraps).
     overflow : Out(32)
         Features dropped because the feature FIFO was full.
-    frame_histogram : Out(ArrayLayout(HistogramBin(), HIST_BINS)) (with ``histogram``)
-        Per octave of the response (bin b: 2^b ≤ R < 2^(b+1)), the candidates (features at threshold
-        1) of the last completed frame and that frame's number (modulo 256, from 1); bins 2i and
-        2i + 1 are updated i + 1 cycles after that frame's end-of-frame record.
+    hist_bin : In(range(HIST_BINS)), hist : Out(HistogramBin()) (with ``histogram``)
+        Bin ``hist_bin`` of the published histogram, in the same cycle (an asynchronous read): per
+        octave of the response (bin b: 2^b ≤ R < 2^(b+1)), the candidates (features at threshold 1)
+        of the last completed frame and that frame's number (modulo 256, from 1); bins 2i and 2i + 1
+        are updated i + 1 cycles after that frame's end-of-frame record.
     frames, frame_errors, dropped, error
         Input framing status (``docs/pixel_stream.md``).
     """
@@ -346,7 +346,7 @@ class Harris(wiring.Component):
             "frames": Out(32), "frame_errors": Out(32), "dropped": Out(32), "error": Out(1),
         }
         if histogram:
-            members["frame_histogram"] = Out(histogram_layout())
+            members.update(hist_bin=In(range(spec.HIST_BINS)), hist=Out(HistogramBin()))
         super().__init__(members)
 
     def elaborate(self, platform):
@@ -379,5 +379,5 @@ class Harris(wiring.Component):
             self.dropped.eq(gw.dropped), self.error.eq(gw.error),
         ]
         if self.histogram:
-            m.d.comb += self.frame_histogram.eq(sup.frame_histogram)
+            m.d.comb += [sup.hist_bin.eq(self.hist_bin), self.hist.eq(sup.hist)]
         return m

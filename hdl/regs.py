@@ -63,7 +63,10 @@ class Field:
 @dataclasses.dataclass(frozen=True)
 class Register:
     """One 32-bit register: ``name`` (C-style), byte ``offset``, ``kind`` (module docstring),
-    reset value ``init`` (``rw`` only), ``fields`` (empty: one 32-bit value) and ``doc``."""
+    reset value ``init`` (``rw`` only), ``fields`` (empty: one 32-bit value) and ``doc``.
+
+    ``ro`` registers with the same ``table`` (and consecutive offsets) are one array read through an
+    index: a memory of the core, not registers of the bank (``hdl/wishbone.py``)."""
 
     name: str
     offset: int
@@ -71,6 +74,7 @@ class Register:
     doc: str
     fields: tuple = ()
     init: int = 0
+    table: str = ""
 
     @property
     def mask(self):
@@ -187,7 +191,7 @@ def _registers():
             f"with 2^{k} <= R < 2^{k + 1}, strength code {lo}..{hi} (docs/harris.md)", (
                 Field("COUNT", 0, HIST_BITS, "candidates"),
                 Field("FRAME", 24, HIST_FRAME_BITS, "the frame they are of: frames the detector completed, modulo "
-                      "256 (1: the first after reset; 0: none yet)"))))
+                      "256 (1: the first after reset; 0: none yet)")), table="harris_hist"))
     return regs
 
 
@@ -195,8 +199,25 @@ REGISTERS = _registers()
 BY_NAME = {r.name: r for r in REGISTERS}
 
 
+def tables(registers=REGISTERS):
+    """``{table: registers}`` of the registers read through an index, in index order."""
+    out = {}
+    for r in registers:
+        if r.table:
+            out.setdefault(r.table, []).append(r)
+    for name, regs in out.items():
+        regs.sort(key=lambda r: r.offset)
+        span = 4 << (len(regs) - 1).bit_length()
+        if any(r.kind != "ro" for r in regs) or regs[0].offset % span or any(
+                r.offset != regs[0].offset + 4 * k for k, r in enumerate(regs)):
+            raise ValueError(f"table {name}: its registers must be ro, consecutive and start at a multiple of "
+                             f"0x{span:x}")
+    return out
+
+
 def check(registers=REGISTERS):
-    """Offsets are word-aligned and unique, fields fit and do not overlap."""
+    """Offsets are word-aligned and unique, fields fit and do not overlap, tables are well formed."""
+    tables(registers)
     seen = set()
     for r in registers:
         if r.offset % 4 or r.offset in seen:

@@ -201,13 +201,11 @@ class VisionSensor(wiring.Component):
         m.submodules.harris = harris = Harris(self.width, self.height, histogram=self.histogram)
         connect(m, _slice(m, "harris", gray_fork.o0), harris.i)
         m.d.comb += [harris.response.ready.eq(1), harris.threshold.eq(self._active["threshold"])]
-        if self.histogram:               # registers of their own: a frame's value, never cleared
+        if self.histogram:               # read from Harris's memory: a frame's value, never cleared
             count, frame = regs.BY_NAME["HARRIS_HIST_0"].fields
-            for k in range(len(harris.frame_histogram)):
-                value = Signal(32, name=f"harris_hist_{k}")
-                m.d.comb += [value.bit_select(count.lsb, count.width).eq(harris.frame_histogram[k].count),
-                             value.bit_select(frame.lsb, frame.width).eq(harris.frame_histogram[k].frame),
-                             getattr(bank, f"harris_hist_{k}").eq(value)]
+            m.d.comb += [harris.hist_bin.eq(bank.harris_hist_index),
+                         bank.harris_hist.bit_select(count.lsb, count.width).eq(harris.hist.count),
+                         bank.harris_hist.bit_select(frame.lsb, frame.width).eq(harris.hist.frame)]
         m.submodules.store = store = FrameStore(self.width, self.height, 8, self.addr_bits)
         connect(m, _slice(m, "store", gray_fork.o1), store.i)
         m.submodules.matcher = matcher = Matcher(self.width, self.height, self.groups, self.lanes,

@@ -7,7 +7,7 @@ from amaranth import Module, Mux, Signal
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
-from heliovision.hdl.regs import REGISTERS
+from heliovision.hdl.regs import REGISTERS, tables
 
 
 def wishbone_bus(addr_bits):
@@ -21,7 +21,12 @@ def wishbone_bus(addr_bits):
 def _ports(registers, addr_bits):
     members = {"bus": In(wishbone_bus(addr_bits)), "clear": In(1),
                "unmapped": Out(32), "ro_writes": Out(32), "empty_reads": Out(32)}
+    for name, regs in tables(registers).items():
+        members[f"{name}_index"] = Out(range(len(regs)))
+        members[name] = In(32)
     for r in registers:
+        if r.table:
+            continue
         if r.kind == "rw":
             members[r.name.lower()] = Out(32, init=r.init)
         elif r.kind == "ro":
@@ -61,6 +66,10 @@ class RegisterBank(wiring.Component):
     <name> : per register, lower-case: ``rw`` and ``w1p`` Out(32), ``ro`` In(32), ``w1c`` Out(32)
         with ``<name>_set`` In(32) (bits to set), ``pop`` In(32) data with ``<name>_valid`` In(1)
         and the ``<name>_pop`` Out(1) strobe.
+    <table>_index, <table> : Out(range(n)), In(32)
+        Per table of ``n`` registers (``Register.table``): the index of the one the bus addresses
+        (its offset minus the first's, over 4) and, in the same cycle, its value (an asynchronous
+        read of the core's memory). One term of the read multiplexer for the whole table.
     clear : In(1)
         Restart the bus counters.
     unmapped, ro_writes, empty_reads : Out(32)
@@ -87,7 +96,18 @@ class RegisterBank(wiring.Component):
         bump = {name: Signal(name=f"bump_{name}") for name in counters}
         # One-hot decode and an OR of the selected values: no priority chain or case statement.
         terms, hits = [], []
+        for name, regs in tables(self.registers).items():
+            base, index = regs[0].offset >> 2, getattr(self, f"{name}_index")
+            sel = Signal(name=f"sel_{name}")
+            m.d.comb += [sel.eq((bus.adr >> len(index) == base >> len(index)) & (bus.adr[:len(index)] < len(regs))),
+                         index.eq(bus.adr[:len(index)])]
+            with m.If(write & sel):
+                m.d.comb += bump["ro_writes"].eq(1)
+            hits.append(sel)
+            terms.append(sel.replicate(32) & getattr(self, name))
         for r in self.registers:
+            if r.table:
+                continue
             sel = Signal(name=f"sel_{r.name.lower()}")
             m.d.comb += sel.eq(bus.adr == r.offset >> 2)
             hits.append(sel)

@@ -139,9 +139,9 @@ def test_histogram_can_be_left_out():
     from heliovision.hdl.harris import Harris
 
     without = Harris(16, 12, histogram=False)
-    assert "frame_histogram" not in without.signature.members
+    assert not {"hist", "hist_bin"} & set(without.signature.members)
     text = verilog.convert(without, name="harris")
-    assert "frame_histogram" not in text and "hist" not in text
+    assert "hist" not in text
 
 
 def test_model_strength_code_equals_the_spec():
@@ -284,39 +284,28 @@ def scene_frames(kinds, h, w, seed):
 
 
 class HistogramMonitor:
-    """Samples ``frame_histogram`` at every clock edge and keeps each value that held for more than
-    ``HIST_BINS`` cycles: the published histogram of a frame (the sweep that publishes one changes
-    bins 2i and 2i + 1 in the (i + 1)-th cycle after the frame's end), as ``(frame, counts)`` per
-    bin."""
+    """Reads the published histogram through ``hist_bin``/``hist``, one bin a cycle in turn, and keeps
+    each bin's values in the order they appear: per bin, the ``(frame, count)`` of every frame
+    published, the reset value first. A frame's publication holds until the next frame's, at least a
+    frame's pixels later, and the smallest frame (7 × 7) is longer than a round of the 31 bins: no
+    value is missed."""
 
     def __init__(self, dut):
-        self.dut, self.values, self._last, self._since, self._cycle = dut, [], None, 0, 0
+        self.dut, self.seen = dut, [[] for _ in range(model.HIST_BINS)]
 
     async def run(self):
         from cocotb.triggers import RisingEdge
 
+        read = None
         while True:
             await RisingEdge(self.dut.clk)
-            self._cycle += 1
-            value = int(self.dut.frame_histogram.value)
-            if value != self._last:
-                self._settle()
-                self._last, self._since = value, self._cycle
-
-    def _settle(self):
-        if self._last is not None and self._cycle - self._since > model.HIST_BINS:
-            self.values.append(self._last)
-
-    def histograms(self):
-        self._settle()
-        return [unpack_histogram(v) for v in self.values]
-
-
-def unpack_histogram(value):
-    """``(frames, counts)`` of the bins of a ``frame_histogram`` value."""
-    width = model.HIST_BITS + model.HIST_FRAME_BITS
-    bins = [value >> (width * k) & ((1 << width) - 1) for k in range(model.HIST_BINS)]
-    return [b >> model.HIST_BITS for b in bins], [b & ((1 << model.HIST_BITS) - 1) for b in bins]
+            if read is not None:            # the bin set a cycle before, read asynchronously
+                word = int(self.dut.hist.value)
+                value = (word >> model.HIST_BITS, word & ((1 << model.HIST_BITS) - 1))
+                if not self.seen[read] or self.seen[read][-1] != value:
+                    self.seen[read].append(value)
+            read = 0 if read is None else (read + 1) % model.HIST_BINS
+            self.dut.hist_bin.value = read
 
 
 async def _run(dut):
@@ -343,7 +332,6 @@ async def _run(dut):
     await tb.reset()
     monitor = HistogramMonitor(dut) if cfg["histogram"] else None
     if monitor:
-        compare_values("frame_histogram after reset", 0, int(dut.frame_histogram.value))
         cocotb.start_soon(monitor.run())
     words = pack(PixelLayout(8), data=data, sof=sof, eol=eol)
     overflow = cfg.get("overflow", False)
@@ -391,18 +379,16 @@ async def _run(dut):
     if monitor:
         from cocotb.triggers import ClockCycles
 
-        await ClockCycles(dut.clk, 2 * model.HIST_BINS)    # the last frame's publication has settled
+        await ClockCycles(dut.clk, 3 * model.HIST_BINS)    # the last frame's publication has been read
         # Every frame's histogram as published (a frame cut short by a framing error too), in order,
-        # each bin with the frame's number (from 1; 0 after reset), and the last one as it stays.
-        got_h = [(frames_, counts) for frames_, counts in monitor.histograms()]
-        want_h = [([j % (1 << model.HIST_FRAME_BITS)] * model.HIST_BINS, c)
-                  for j, c in enumerate([[0] * model.HIST_BINS] + hists)]
-        if got_h != want_h:
-            first = next(k for k in range(len(want_h) + 1) if k >= len(got_h) or got_h[k] != want_h[k])
-            raise AssertionError(f"frame_histogram: {len(got_h)} published values, {len(want_h)} expected; "
-                                 f"first difference at {first}: {got_h[first:first + 1]} vs "
-                                 f"{want_h[first:first + 1]}")
-        compare_values("frame_histogram at the end", want_h[-1], unpack_histogram(int(dut.frame_histogram.value)))
+        # each bin with the frame's number (from 1; 0 and a count of 0 after reset), bin by bin.
+        for b, got_b in enumerate(monitor.seen):
+            want_b = [(j % (1 << model.HIST_FRAME_BITS), c[b]) for j, c in enumerate([[0] * model.HIST_BINS] + hists)]
+            if got_b != want_b:
+                first = next(k for k in range(len(want_b) + 1) if k >= len(got_b) or got_b[k] != want_b[k])
+                raise AssertionError(f"histogram bin {b}: {len(got_b)} published values, {len(want_b)} expected; "
+                                     f"first difference at {first}: {got_b[first:first + 1]} vs "
+                                     f"{want_b[first:first + 1]}")
         assert any(map(any, hists)) or not cfg.get("scenes"), "no frame has a candidate: the test tests nothing"
     report(tb, pixels=nf * w * h, features=n_feat)
 
@@ -561,8 +547,9 @@ class MisplacedHarris(wiring.Component):
                      self.features.payload.eq(core.features.payload),
                      self.features.payload.word.x.eq(core.features.payload.word.x ^ 1),
                      core.threshold.eq(self.threshold)]
-        for name in ("frame_features", "overflow", "frames", "frame_errors", "dropped", "error", "frame_histogram"):
+        for name in ("frame_features", "overflow", "frames", "frame_errors", "dropped", "error", "hist"):
             m.d.comb += getattr(self, name).eq(getattr(core, name))
+        m.d.comb += core.hist_bin.eq(self.hist_bin)
         return m
 
 

@@ -48,8 +48,11 @@ async def _run(dut):
     cfg = config()
     rng = np.random.default_rng(cfg["seed"])
     Clock(dut.clk, 10, unit="ns").start()
+    tables = {name: [0] * len(rs) for name, rs in regs.tables().items()}
+    for name, values in tables.items():
+        cocotb.start_soon(_serve_table(getattr(dut, f"{name}_index"), getattr(dut, name), values))
     for r in regs.REGISTERS:
-        if r.kind in ("ro", "pop"):
+        if r.kind in ("ro", "pop") and not r.table:
             getattr(dut, r.name.lower()).value = 0
         if r.kind == "w1c":
             getattr(dut, f"{r.name.lower()}_set").value = 0
@@ -71,7 +74,10 @@ async def _run(dut):
             compare_values(f"{r.name} port", value & r.mask, int(getattr(dut, r.name.lower()).value))
         elif r.kind == "ro":
             value = int(rng.integers(0, 1 << 32))
-            getattr(dut, r.name.lower()).value = value
+            if r.table:                               # the core's memory, at the index the bank gives
+                tables[r.table][(r.offset - regs.tables()[r.table][0].offset) >> 2] = value
+            else:
+                getattr(dut, r.name.lower()).value = value
             await cpu.write(r.name, ~value & 0xFFFFFFFF)            # ignored, counted
             compare_values(f"{r.name} (read-only)", value, await cpu.read1(r.name))
     ro = sum(r.kind == "ro" for r in regs.REGISTERS)
@@ -109,14 +115,24 @@ async def _run(dut):
     compare_values("empty MATCH_DATA", 0, await cpu.read1("MATCH_DATA"))
     compare_values("empty reads", 1, int(dut.empty_reads.value))
 
-    # Unmapped addresses are answered; COMMAND pulses; clear restarts the bus counters.
+    # Unmapped addresses are answered (also the word after a table's last register, whose index the
+    # table's address bits could hold); COMMAND pulses; clear restarts the bus counters.
+    after_table = (regs.BY_NAME["HARRIS_HIST_30"].offset >> 2) + 1
     compare_values("unmapped read", 0, (await cpu._ops([(0xFF, None), (0xFE, 1)]))[0])
-    compare_values("unmapped accesses", 2, int(dut.unmapped.value))
+    compare_values("read after a table", 0, (await cpu._ops([(after_table, None)]))[0])
+    compare_values("unmapped accesses", 3, int(dut.unmapped.value))
     dut.clear.value = 1
     await ClockCycles(dut.clk, 1)
     dut.clear.value = 0
     await ClockCycles(dut.clk, 1)
     compare_values("unmapped after clear", 0, int(dut.unmapped.value))
+
+
+async def _serve_table(index, data, values):
+    """A core's memory behind a table of registers: ``data`` follows ``index`` in the same cycle."""
+    while True:
+        data.value = values[int(index.value)] if index.value.is_resolvable and int(index.value) < len(values) else 0
+        await index.value_change
 
 
 run_bank = cocotb.test()(_run)
