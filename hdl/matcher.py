@@ -15,6 +15,7 @@ from heliovision.hdl.harris import FeatureRecord
 from heliovision.hdl.model.frame_store import slot_geometry
 from heliovision.hdl.model.matcher import LINEAR_BITS, LINEAR_FRAC, OFFSET_X_BITS, OFFSET_Y_BITS, SH, SW, T_OFF, T
 from heliovision.hdl.pixel import check_geometry
+from heliovision.hdl.shift_add import times
 from heliovision.hdl.sram import ADDR_BITS, client_port
 from heliovision.hdl.ssd_group import TEMPLATE_WORDS, WORDS_PER_ROW, JobLayout, MatchLayout, SSDGroup
 
@@ -245,6 +246,7 @@ class Matcher(wiring.Component):
         row, word = Signal(range(SH)), Signal(range(WORDS_PER_ROW))
         row_addr, search_addr = Signal(self.addr_bits), Signal(self.addr_bits)   # search_addr: first search row
         t_row, s_row = Signal(self.addr_bits), Signal(self.addr_bits)
+        t_y = Signal(range(512))                     # the template's first row, y − T_OFF (it fits)
         m.d.comb += [req.payload.addr.eq(row_addr + word), req.payload.we.eq(0)]
 
         all_idle = Cat(*(grp.busy for grp in grps)) == 0
@@ -265,15 +267,17 @@ class Matcher(wiring.Component):
                     m.d.sync += self.skipped.eq(self.skipped + 1)
                 with m.Elif(take_now):
                     m.d.sync += [job.x.eq(x), job.y.eq(y), job.sx.eq(head.sx), job.sy.eq(head.sy),
-                                 in_search.eq(0), row.eq(0), word.eq(0)]
+                                 t_y.eq(y - T_OFF), in_search.eq(0), row.eq(0), word.eq(0)]
                     m.next = "START"
                 with m.Elif((head.valid & ~older & ~same) | (head.empty & ended)):
                     m.next = "DRAIN"
             # The first template and search rows' addresses from the registered job, the products in
             # START and the sums in ADDRESS: a multiply and its adds do not fit one cycle, nor one with
-            # the buffer read or the SRAM's ready.
+            # the buffer read or the SRAM's ready. The products by the constant row pitch are shifts
+            # and adds (for 640 pixels, 160 = 128 + 32: one adder), not a multiplier block, the far
+            # end of the whole ECP5 sensor's slowest path.
             with m.State("START"):
-                m.d.sync += [t_row.eq((job.y - T_OFF) * WPR), s_row.eq(job.sy * WPR)]
+                m.d.sync += [t_row.eq(times(t_y, WPR)), s_row.eq(times(job.sy, WPR))]
                 m.next = "ADDRESS"
             with m.State("ADDRESS"):
                 m.d.sync += [row_addr.eq(t_base + t_row + ((job.x - T_OFF) >> 2)),

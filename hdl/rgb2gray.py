@@ -1,12 +1,13 @@
 """RGB → grayscale conversion, 1 pixel per clock. Spec: ``docs/rgb2gray.md``."""
 
-from amaranth import Module, Value
+from amaranth import Module
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
 from heliovision.hdl.model.rgb2gray import WEIGHTS
 from heliovision.hdl.pipeline import Pipeline
 from heliovision.hdl.pixel import RGBLayout, pixel_stream
+from heliovision.hdl.shift_add import times
 
 
 class RGBToGray(wiring.Component):
@@ -31,15 +32,8 @@ class RGBToGray(wiring.Component):
         wr, wg, wb = WEIGHTS
         p = Pipeline(m, self.i, self.o)
         px = self.i.payload
-        s1 = p.stage(r=_times(px.data.r, wr), g=_times(px.data.g, wg), b=_times(px.data.b, wb),
+        s1 = p.stage(r=times(px.data.r, wr), g=times(px.data.g, wg), b=times(px.data.b, wb),
                      sof=px.sof, eol=px.eol)
         p.output(data=(s1.r + s1.g + s1.b + 128) >> 8, sof=s1.sof, eol=s1.eol)
         return m
 
-
-def _times(value, weight):
-    """``value · weight`` for a constant ``weight`` as a balanced sum of ``value`` shifted to its set bits."""
-    terms = [Value.cast(value) << k for k in range(weight.bit_length()) if weight >> k & 1]
-    while len(terms) > 1:
-        terms = [a + b for a, b in zip(terms[0::2], terms[1::2])] + terms[len(terms) & ~1:]
-    return terms[0]
