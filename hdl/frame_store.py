@@ -110,7 +110,10 @@ class FrameStore(wiring.Component):
 
         can_issue = ~req.valid | req.ready
         waiting = Signal()                           # a frame ended by a misplaced eol; sof is due
-        f = FramingCheck(m, i, active=1, at_start=~in_frame, line_end=x == W - 1, status=self, stuck=waiting)
+        # x == W − 1, kept as a register beside x: its compare (a carry chain) lay at the start of
+        # the path through `take` into the frame counter, the whole ECP5 sensor's slowest.
+        line_end = Signal(init=W == 1)
+        f = FramingCheck(m, i, active=1, at_start=~in_frame, line_end=line_end, status=self, stuck=waiting)
         take = f.good & can_issue
         m.d.comb += i.ready.eq(take | f.drop)
 
@@ -124,8 +127,8 @@ class FrameStore(wiring.Component):
         addr, next_row = base + (x >> 2), base + self.words_per_row
         row_y = Mux(start, 0, y) if W == 1 else y    # y is the last frame's until its first pixel
         byte = x[:2]
-        word_done = (byte == 3) | (x == W - 1)
-        final = (x == W - 1) & (row_y == H - 1)
+        word_done = (byte == 3) | line_end
+        final = line_end & (row_y == H - 1)
         final_pending = Signal()                     # the frame's last write is in the request register
         number = Signal(16)                          # number of the frame being written
         before = Signal(16)                          # number − 1 (wrapping), kept with it (timing)
@@ -137,7 +140,7 @@ class FrameStore(wiring.Component):
         with m.If(start & ((take & i.payload.sof) | (f.eol_bad & i.payload.sof))):
             m.d.sync += [number.eq(self.frames), before.eq(self.frames - 1), self.frames.eq(self.frames + 1)]
         with m.If(take):
-            m.d.sync += x.eq(x + 1)
+            m.d.sync += [x.eq(x + 1), line_end.eq(x == W - 2)]
             with m.If(start):
                 m.d.sync += [cur.eq(free), in_frame.eq(1), y.eq(0), waiting.eq(0)]
             with m.If(~word_done):
@@ -151,14 +154,14 @@ class FrameStore(wiring.Component):
                     req.payload.be.eq(((2 << byte) - 1)[:4]),       # bytes 0..byte
                     final_pending.eq(final),
                 ]
-            with m.If(x == W - 1):
-                m.d.sync += [x.eq(0), y.eq(row_y + 1), row_addr.eq(next_row)]
+            with m.If(line_end):
+                m.d.sync += [x.eq(0), line_end.eq(W == 1), y.eq(row_y + 1), row_addr.eq(next_row)]
                 with m.If(row_y == H - 1):
                     m.d.sync += in_frame.eq(0)
             with m.Else():
                 m.d.sync += row_addr.eq(row)
         with m.If(f.sof_early | f.eol_bad):          # the frame ends incomplete; its slot is not used
-            m.d.sync += [in_frame.eq(0), x.eq(0)]
+            m.d.sync += [in_frame.eq(0), x.eq(0), line_end.eq(W == 1)]
         with m.If(f.eol_bad):
             m.d.sync += waiting.eq(1)
 
