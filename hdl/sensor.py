@@ -105,7 +105,7 @@ class VisionSensor(wiring.Component):
         m.submodules.bank = bank = RegisterBank(regs.REGISTERS, BUS_ADDR_BITS)
         connect(m, wiring.flipped(self.wb), bank.bus)
         m.d.comb += [bank.id.eq(regs.SENSOR_ID), bank.version.eq(regs.VERSION)]
-        clear = bank.command[0]
+        clear = self._clear = bank.command[0]
         source, status = self._ingress(m, clear)
         # The gate decides from the sof on offer whether to take it: from a register, not from the
         # camera FIFO's block RAM through the reframer, and its ready stops there too.
@@ -171,8 +171,6 @@ class VisionSensor(wiring.Component):
                          self._active["classes"].eq(Cat(*(Cat(getattr(bank, f"class{k}_hs"),
                                                               getattr(bank, f"class{k}_v")[:16])
                                                           for k in range(MAX_CLASSES))))]
-            with m.If(~idle):
-                m.d.sync += self._gate_timeouts.eq(self._gate_timeouts + 1)
             with m.If(bank.control[0]):
                 m.d.sync += entered.eq(entered + 1)
             with m.Else():
@@ -187,6 +185,7 @@ class VisionSensor(wiring.Component):
         with m.If(source.valid & source.ready & source.payload.sof):
             m.d.sync += opened.eq(0)
         m.d.comb += [bank.frames_in.eq(entered), bank.frames_discarded.eq(discarded)]
+        _count(m, self._gate_timeouts, release & ~idle, self._clear)
         status["gate.timeouts"] = self._gate_timeouts
         return out
 
@@ -273,11 +272,11 @@ class VisionSensor(wiring.Component):
         room = registered_below(m, "match_room", mf.level, mf.w_en & mf.w_rdy, mf.r_en & mf.r_rdy,
                                 self.match_fifo - MATCH_WORDS + 1)
         m.d.comb += matches.ready.eq(~busy)
-        with m.If(matches.valid & ~busy):
-            with m.If(room):
-                m.d.sync += [busy.eq(1), record.eq(matches.payload.as_value()), word.eq(0)]
-            with m.Else():
-                m.d.sync += lost.eq(lost + 1)
+        with m.If(matches.valid & ~busy & room):
+            m.d.sync += [busy.eq(1), record.eq(matches.payload.as_value()), word.eq(0)]
+        self._lost = {"match.lost": Signal(name="match_lost_now"), "streak.lost": Signal(name="streak_lost_now")}
+        m.d.comb += self._lost["match.lost"].eq(matches.valid & ~busy & ~room)
+        _count(m, lost, self._lost["match.lost"], self._clear)
         # Plain expressions, not comb statements under an If: Icarus never runs such blocks at time 0 (X).
         m.d.comb += [mf.w_en.eq(busy), mf.w_data.eq(Mux(busy, record.word_select(word, 32), 0))]
         with m.If(busy):
@@ -299,8 +298,8 @@ class VisionSensor(wiring.Component):
         streaks = self._colour.o
         slost = Signal(32)
         m.d.comb += [streaks.ready.eq(1), sf.w_en.eq(streaks.valid), sf.w_data.eq(streaks.payload.as_value())]
-        with m.If(streaks.valid & ~sf.w_rdy):
-            m.d.sync += slost.eq(slost + 1)
+        m.d.comb += self._lost["streak.lost"].eq(streaks.valid & ~sf.w_rdy)
+        _count(m, slost, self._lost["streak.lost"], self._clear)
         streak_level = _to_bank(m, bank, "streak", sf)
         status["streak.lost"] = slost
         # Half-full causes, on the rising edge: a processor draining at each pair or frame alone would
@@ -323,11 +322,12 @@ class VisionSensor(wiring.Component):
             m.d.sync += frames_seen.eq(self._colour.frames)
 
     def _status(self, m, bank, status, clear):
-        """Status registers (counters restart at CLEAR by keeping a base) and the interrupt.
+        """Status registers (a core's counters restart at CLEAR by keeping a base; the top level's
+        own are cleared) and the interrupt.
 
         A counter with a base reads from a register of ``raw − base`` (0 in the cycle after CLEAR), so
         the subtraction does not share a cycle with the bank's read multiplexer (timing): it counts
-        the events up to the cycle before."""
+        the events up to the cycle before, like a cleared one."""
         error_sources = []
         for name, path, _ in regs.STATUS:
             if path not in status:                      # no camera: its counters read 0
@@ -341,15 +341,13 @@ class VisionSensor(wiring.Component):
                         "HARRIS_OVERFLOW", "STORE_FRAME_ERRORS", "MATCH_OVERFLOW", "COLOUR_FRAME_ERRORS",
                         "COLOUR_OVERFLOW", "RANK_FRAME_ERRORS", "FRAME_PADDED", "FRAME_CUT"):
                 error_sources.append(raw)
-        status["tap.lost"] = self._tap_lost
-        for path in ("match.lost", "streak.lost", "tap.lost", "gate.timeouts"):
-            raw, name = status[path], path.replace(".", "_")
-            m.d.comb += getattr(bank, name).eq(_since_clear(m, name, raw, clear))
-            if path.endswith(".lost"):
-                error_sources.append(raw)
+        m.d.comb += [bank.match_lost.eq(status["match.lost"]), bank.streak_lost.eq(status["streak.lost"]),
+                     bank.gate_timeouts.eq(status["gate.timeouts"]),
+                     bank.tap_lost.eq(_since_clear(m, "tap_lost", self._tap_lost, clear))]
+        error_sources.append(self._tap_lost)
         m.d.comb += [bank.clear.eq(clear), bank.bus_unmapped.eq(bank.unmapped),
                      bank.bus_ro_writes.eq(bank.ro_writes), bank.bus_empty_reads.eq(bank.empty_reads)]
-        changed = []
+        changed = list(self._lost.values())        # the losts counted here: the events themselves
         for k, raw in enumerate(error_sources):
             last = Signal(len(raw), name=f"error_last{k}")
             m.d.sync += last.eq(raw)
@@ -358,6 +356,15 @@ class VisionSensor(wiring.Component):
         m.d.comb += error.eq(Cat(*changed).any())      # an expression: never X under Icarus at time 0
         m.d.comb += bank.irq_pending_set.eq(Cat(self._irq_matches, self._irq_streaks, error, *self._irq_half))
         m.d.comb += self.irq.eq((bank.irq_pending & bank.irq_enable)[:regs.IRQ_CAUSES].any())
+
+
+def _count(m, counter, event, clear):
+    """``counter`` counts ``event`` cycles, restarting at ``clear`` (an event in that cycle is the
+    first after it, as for a counter with a base)."""
+    with m.If(clear):
+        m.d.sync += counter.eq(event)
+    with m.Elif(event):
+        m.d.sync += counter.eq(counter + 1)
 
 
 def _since_clear(m, name, raw, clear):

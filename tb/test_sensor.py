@@ -284,7 +284,7 @@ async def _run(dut):
         lost = {name: await cpu.read1(name) for name in ("MATCH_LOST", "STREAK_LOST")}
         assert all(lost.values()), f"a processor that stopped reading lost nothing: {lost}"
     await cpu.write("COMMAND", 1)                              # clear
-    for name in ("CAM_FRAMES", "HARRIS_FRAMES", "MATCH_MATCHED", "BUS_UNMAPPED", "MATCH_LOST"):
+    for name in ("CAM_FRAMES", "HARRIS_FRAMES", "MATCH_MATCHED", "BUS_UNMAPPED", "MATCH_LOST", "STREAK_LOST"):
         compare_values(f"{name} after CLEAR", 0, await cpu.read1(name))
 
 
