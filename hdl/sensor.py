@@ -378,14 +378,18 @@ def _since_clear(m, name, raw, clear):
 
 
 def _to_bank(m, bank, name, fifo):
-    """``fifo``'s words to the register bank's ``<name>_data`` through a register slice
-    (``<name>_head``), so that the FIFO's block-RAM output does not meet the bank's read multiplexer
-    in one cycle (timing); returns the words held in both, which ``<name>_level`` reads, registered
-    (the sum of the two levels in front of the read multiplexer was the 1-group sensor's slowest path)."""
+    """``fifo``'s words to the register bank's ``<name>_data`` through two register slices
+    (``<name>_out`` beside the FIFO, ``<name>_head`` beside the bank), so that the FIFO's block-RAM
+    output, slow by itself, reaches a register before it crosses the chip, and no word meets the
+    bank's read multiplexer from the RAM in one cycle (timing); returns the words held in the FIFO
+    and both slices, which ``<name>_level`` reads, registered (the sum of the levels in front of the
+    read multiplexer was the 1-group sensor's slowest path)."""
+    m.submodules[f"{name}_out"] = out = SkidBuffer(fifo.width)
     m.submodules[f"{name}_head"] = head = SkidBuffer(fifo.width)
-    connect(m, fifo.r_stream, head.i)
+    connect(m, fifo.r_stream, out.i)
+    connect(m, out.o, head.i)
     level = Signal(32, name=f"{name}_level")
-    m.d.sync += level.eq(fifo.level + head.held)
+    m.d.sync += level.eq(fifo.level + out.held + head.held)
     m.d.comb += [getattr(bank, f"{name}_level").eq(level),
                  getattr(bank, f"{name}_data").eq(head.o.payload),
                  getattr(bank, f"{name}_data_valid").eq(head.o.valid),
