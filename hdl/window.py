@@ -1,6 +1,6 @@
 """N×N neighbourhood generator over a pixel stream, with line buffers. Spec: ``docs/window.md``."""
 
-from amaranth import Cat, Module, Shape, Signal
+from amaranth import Cat, Module, Mux, Shape, Signal
 from amaranth.lib import data, stream, wiring
 from amaranth.lib.memory import Memory
 from amaranth.lib.wiring import In, Out
@@ -89,8 +89,12 @@ class WindowGenerator(wiring.Component):
         ix = Signal(range(W))             # column of the next input pixel
         ox, oy = Signal(range(W)), Signal(range(H))
         poison = Signal()                 # frame ended early: no further pixel will arrive
-        have_prev = Signal()              # last step consumed a pixel (p_last, rd.data are real)
+        have_prev = Signal()              # last step consumed a pixel (p_last, col are real)
         p_last = Signal(self.shape)
+        # The column above the pixel consumed last, out of the line buffer: read a step ahead, so
+        # that the block RAM's output (slow: 5.8 ns from the clock on the ECP5) goes straight into
+        # this register and not on through the taps' and the write-back's logic in the same cycle.
+        col = Signal(data.ArrayLayout(self.shape, n - 1))
         x_last = Signal(range(W))
 
         # k's compares, registered as k steps: a 19-bit compare in front of `step` lay on one path
@@ -109,9 +113,11 @@ class WindowGenerator(wiring.Component):
         m.d.comb += [
             step.eq(out_free & (good | ~consume)),
             i.ready.eq((good & out_free) | f.drop),
-            rd.addr.eq(ix), rd.en.eq(step & good),
+            # The next pixel's column: the next in the line, or 0 after a line's or a frame's end
+            # and while a frame's first pixel is awaited (so that `col` is never read undefined).
+            rd.addr.eq(Mux(step & good & ~ix_end, ix + 1, 0)), rd.en.eq(Mux(step, good | k_last, k_start)),
             wr.addr.eq(x_last), wr.en.eq(step & have_prev),
-            wr.data.eq(Cat(rd.data.as_value()[Shape.cast(self.shape).width:], p_last)),
+            wr.data.eq(Cat(col.as_value()[Shape.cast(self.shape).width:], p_last)),
         ]
         with m.If(f.sof_early | f.eol_bad):
             m.d.sync += poison.eq(1)
@@ -120,10 +126,11 @@ class WindowGenerator(wiring.Component):
             with m.If(ix_end):
                 m.d.sync += ix.eq(0)
 
-        column = [rd.data[r] for r in range(n - 1)] + [p_last]
+        column = [col[r] for r in range(n - 1)] + [p_last]
         taps = o.payload.taps
         with m.If(step):
-            m.d.sync += [have_prev.eq(good), p_last.eq(px.data), x_last.eq(ix), k.eq(k + 1), k_start.eq(0),
+            m.d.sync += [have_prev.eq(good), p_last.eq(px.data), col.eq(rd.data), x_last.eq(ix), k.eq(k + 1),
+                         k_start.eq(0),
                          k_pixels.eq(k + 1 < npix), k_out.eq(k + 1 >= L), k_last.eq(k + 1 == steps - 1)]
             for r in range(n):
                 m.d.sync += [taps[r][c].eq(taps[r][c + 1]) for c in range(n - 1)]
