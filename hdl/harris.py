@@ -242,8 +242,8 @@ class HarrisSuppress(wiring.Component):
         (i + 1)-th cycle after ``eof``; two memories halve the sweep, so that it ends before the next
         frame's first candidate, which is ``BORDER·(width + 1) ≥ 24`` pixels after that frame's start.
         The published bins are read like registers, asynchronously at ``hist_bin``: 31 registers of
-        868 flip-flops would need a 31-way multiplexer behind them (in the sensor, the register
-        bank's, about 800 LUTs). After a reset the same sweep clears both (the memories have no reset).
+        868 flip-flops needed a 31-way multiplexer behind them (in the sensor, 671 LUTs more of the
+        register bank's). After a reset the same sweep clears both (the memories have no reset).
         """
         half = (spec.HIST_BINS + 1) // 2
         assert spec.BORDER * (self.width + 1) >= half, "the sweep would meet the next frame's candidates"
