@@ -390,6 +390,12 @@ async def _run(dut):
                                      f"first difference at {first}: {got_b[first:first + 1]} vs "
                                      f"{want_b[first:first + 1]}")
         assert any(map(any, hists)) or not cfg.get("scenes"), "no frame has a candidate: the test tests nothing"
+        # A reset without reconfiguration: the published bins read 0 again (the memories have no
+        # reset; the clearing sweep writes them) once the sweep is over.
+        await tb.reset()
+        await ClockCycles(dut.clk, 16 + 2 * model.HIST_BINS)
+        compare_values("histogram after a second reset", [(0, 0)] * model.HIST_BINS,
+                       [seen[-1] for seen in monitor.seen])
     report(tb, pixels=nf * w * h, features=n_feat)
 
 
