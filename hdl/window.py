@@ -129,8 +129,8 @@ class WindowGenerator(wiring.Component):
         column = [col[r] for r in range(n - 1)] + [p_last]
         taps = o.payload.taps
         with m.If(step):
-            m.d.sync += [have_prev.eq(good), p_last.eq(px.data), col.eq(rd.data), x_last.eq(ix), k.eq(k + 1),
-                         k_start.eq(0),
+            m.d.sync += [have_prev.eq(good), p_last.eq(px.data), col.eq(rd.data), x_last.eq(ix),
+                         k.eq(k + 1), k_start.eq(0),
                          k_pixels.eq(k + 1 < npix), k_out.eq(k + 1 >= L), k_last.eq(k + 1 == steps - 1)]
             for r in range(n):
                 m.d.sync += [taps[r][c].eq(taps[r][c + 1]) for c in range(n - 1)]

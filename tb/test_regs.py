@@ -49,6 +49,7 @@ async def _run(dut):
     rng = np.random.default_rng(cfg["seed"])
     Clock(dut.clk, 10, unit="ns").start()
     tables = {name: [0] * len(rs) for name, rs in regs.tables().items()}
+    table_base = {name: rs[0].offset for name, rs in regs.tables().items()}
     for name, values in tables.items():
         cocotb.start_soon(_serve_table(getattr(dut, f"{name}_index"), getattr(dut, name), values))
     for r in regs.REGISTERS:
@@ -75,7 +76,7 @@ async def _run(dut):
         elif r.kind == "ro":
             value = int(rng.integers(0, 1 << 32))
             if r.table:                               # the core's memory, at the index the bank gives
-                tables[r.table][(r.offset - regs.tables()[r.table][0].offset) >> 2] = value
+                tables[r.table][(r.offset - table_base[r.table]) >> 2] = value
             else:
                 getattr(dut, r.name.lower()).value = value
             await cpu.write(r.name, ~value & 0xFFFFFFFF)            # ignored, counted
