@@ -25,6 +25,8 @@ class ColourPipeline(wiring.Component):
     ----------
     width, height, depth : int
         As for :class:`StreakFinder`.
+    products : str
+        As for :class:`RGBToHSV`.
 
     Attributes
     ----------
@@ -40,8 +42,8 @@ class ColourPipeline(wiring.Component):
 
     LATENCY = RGBToHSV.LATENCY + ColourClassifier.LATENCY
 
-    def __init__(self, width=640, height=480, depth=16):
-        self.width, self.height, self.depth = width, height, depth
+    def __init__(self, width=640, height=480, depth=16, products="fabric"):
+        self.width, self.height, self.depth, self.products = width, height, depth, products
         super().__init__({
             "i": In(pixel_stream(RGBLayout())), "o": Out(stream.Signature(StreakLayout(width, height))),
             "thresholds": In(thresholds_port()), "enable": In(MAX_CLASSES),
@@ -54,7 +56,7 @@ class ColourPipeline(wiring.Component):
         m = Module()
         hsv = pixel_stream(HSVLayout()).create()
         mask = pixel_stream(8).create()
-        rgb_to_hsv(m, self.i, hsv)
+        rgb_to_hsv(m, self.i, hsv, self.products)
         classify(m, hsv, mask, self.thresholds, self.enable)
         find_streaks(m, mask, self.o, self, self.width, self.height, self.depth)
         for seen, s in ((self.seen_hsv, hsv), (self.seen_mask, mask)):

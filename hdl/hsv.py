@@ -5,9 +5,13 @@ from amaranth.lib import data, wiring
 from amaranth.lib.memory import Memory
 from amaranth.lib.wiring import In, Out
 
+from heliovision.hdl.ecp5_multiplier import ECP5Multiplier
 from heliovision.hdl.model.hsv import HUE_TABLE, SAT_TABLE, SHIFT
 from heliovision.hdl.pipeline import Pipeline
 from heliovision.hdl.pixel import RGBLayout, pixel_stream
+
+#: ways of forming the two products (``RGBToHSV(products=…)``)
+PRODUCTS = ("fabric", "ecp5_dsp")
 
 
 class HSVLayout(data.StructLayout):
@@ -26,6 +30,14 @@ class RGBToHSV(wiring.Component):
     (6) hue wrap and output register. The whole pipeline stalls when ``o`` is not ready
     (:class:`heliovision.hdl.pipeline.Pipeline`). Markers pass through unchanged.
 
+    Parameters
+    ----------
+    products : str
+        ``"fabric"``: the products as ``*`` (a DSP48 each on the Virtex-4); ``"ecp5_dsp"``: each in
+        an ECP5 ``MULT18X18D`` whose input and output registers are stages 4 and 5
+        (:class:`heliovision.hdl.ecp5_multiplier.ECP5Multiplier`; for the ECP5 flow). Same values
+        and latency.
+
     Attributes
     ----------
     i : In(pixel_stream(RGBLayout()))
@@ -34,16 +46,19 @@ class RGBToHSV(wiring.Component):
 
     LATENCY = 6
 
-    def __init__(self):
+    def __init__(self, products="fabric"):
+        if products not in PRODUCTS:
+            raise ValueError(f"products must be one of {', '.join(PRODUCTS)}, not {products!r}")
+        self.products = products
         super().__init__({"i": In(pixel_stream(RGBLayout())), "o": Out(pixel_stream(HSVLayout()))})
 
     def elaborate(self, platform):
         m = Module()
-        rgb_to_hsv(m, self.i, self.o)
+        rgb_to_hsv(m, self.i, self.o, self.products)
         return m
 
 
-def rgb_to_hsv(m, i, o):
+def rgb_to_hsv(m, i, o, products="fabric"):
     """Add the :class:`RGBToHSV` pipeline from stream ``i`` to stream ``o`` to module ``m``.
 
     A function rather than a submodule so that the colour pipeline holds its stages in one module.
@@ -74,13 +89,40 @@ def rgb_to_hsv(m, i, o):
     # Stage 3: the ROM data registered.
     s3 = p.stage(d=s2.d, hn=s2.hn, v=s2.v, sat=sat_rd.data, hue=hue_rd.data, sof=s2.sof, eol=s2.eol)
 
-    # Stage 4: the two products (one DSP multiply each).
-    s4 = p.stage(sp=s3.d * s3.sat, hp=s3.hn * s3.hue, v=s3.v, sof=s3.sof, eol=s3.eol)
-
-    # Stage 5: round to nearest, ties up (the arithmetic shift floors).
     half = 1 << (SHIFT - 1)
-    s5 = p.stage(s=(s4.sp + half) >> SHIFT, h=(s4.hp + half) >> SHIFT, v=s4.v, sof=s4.sof, eol=s4.eol)
+    if products == "ecp5_dsp":
+        s, h, s5 = _products_in_ecp5_blocks(m, p, s3)
+    else:
+        # Stage 4: the two products (one DSP multiply each); stage 5: round to nearest, ties up (the
+        # arithmetic shift floors).
+        s4 = p.stage(sp=s3.d * s3.sat, hp=s3.hn * s3.hue, v=s3.v, sof=s3.sof, eol=s3.eol)
+        s5 = p.stage(s=(s4.sp + half) >> SHIFT, h=(s4.hp + half) >> SHIFT, v=s4.v, sof=s4.sof, eol=s4.eol)
+        s, h = s5.s, s5.h
 
     # Stage 6: hue modulo 256 (its low byte) wraps the negative hues of magenta-red through 0.
-    p.output(data=Cat(s5.h[:8], s5.s[:8], s5.v), sof=s5.sof, eol=s5.eol)
+    p.output(data=Cat(h[:8], s[:8], s5.v), sof=s5.sof, eol=s5.eol)
     assert p.latency == RGBToHSV.LATENCY
+
+
+def _products_in_ecp5_blocks(m, p, s3):
+    """Stages 4 and 5 as the input and output registers of two ``MULT18X18D``; returns S and H
+    rounded (expressions of stage 5, at most 20 bits) and stage 5.
+
+    Only the output bytes matter, bits 12…19 of each rounded sum, so each product is needed modulo
+    2²⁰: a table value t (20 or 18 bits, wider than the block's signed 18) is split at bit 17,
+    ``x · t ≡ x · t[:17] + ((x mod 8) · t[17:] mod 8) · 2¹⁷``, the first term in the block and the
+    3-bit second beside it in the fabric. The rounding then shares a cycle with the output register:
+    the product leaves its block from a register (timing).
+    """
+    blocks, highs = [], {}
+    for name, x, table in (("sat", s3.d, s3.sat), ("hue", s3.hn, s3.hue)):
+        m.submodules[f"{name}_product"] = block = ECP5Multiplier(pipeline=False)
+        m.d.comb += [block.a.eq(x), block.b.eq(table[:17]), block.en.eq(Cat(p.en, p.en))]
+        blocks.append(block)
+        highs[f"{name}_high"] = (x[:3] * table[17:])[:3]
+    s4 = p.stage(**highs, v=s3.v, sof=s3.sof, eol=s3.eol)
+    s5 = p.stage(sat_high=s4.sat_high, hue_high=s4.hue_high, v=s4.v, sof=s4.sof, eol=s4.eol)
+    half = 1 << (SHIFT - 1)
+    s, h = ((block.p[:20] + (high << 17) + half)[:20] >> SHIFT
+            for block, high in zip(blocks, (s5.sat_high, s5.hue_high)))
+    return s, h, s5

@@ -12,7 +12,7 @@ from amaranth.lib import data, stream, wiring
 from amaranth.lib.memory import Memory
 from amaranth.lib.wiring import In, Out
 
-from heliovision.hdl.ecp5_square import ECP5Square
+from heliovision.hdl.ecp5_multiplier import ECP5Multiplier
 from heliovision.hdl.model.matcher import NEIGHBOURS, NU, NV, SH, SSD_BITS, SSD_NONE, SW, T_OFF, T
 from heliovision.hdl.pipeline import registered
 
@@ -98,7 +98,7 @@ class SSDGroup(wiring.Component):
         block-RAM tables of the 511 squares of a difference, two per table (its two ports); or
         ``"multiplier"``, one multiplier (DSP48) each, registered on both sides (2 cycles more per
         feature); or ``"ecp5_dsp"``, the same cycles with the three registers inside an ECP5
-        ``MULT18X18D`` (``hdl/ecp5_square.py``; for the ECP5 flow). Same values.
+        ``MULT18X18D`` (``hdl/ecp5_multiplier.py``; for the ECP5 flow). Same values.
 
     Attributes
     ----------
@@ -429,8 +429,9 @@ class SSDGroup(wiring.Component):
             sd = [registered(m, f"s1d_{n}", val) for n, val in zip(("valid", "v", "g", "r"), sc)]
             if self.squares == "ecp5_dsp":            # the same three registers, inside the block
                 for k, (d, sq) in enumerate(zip(diffs, squares)):
-                    m.submodules[f"square_{k}"] = block = ECP5Square()
-                    m.d.comb += [block.d.eq(d), block.en.eq(Cat(stage[0], sc[0], sd[0])), sq.eq(block.square)]
+                    m.submodules[f"square_{k}"] = block = ECP5Multiplier()
+                    m.d.comb += [block.a.eq(d), block.b.eq(d), block.en.eq(Cat(stage[0], sc[0], sd[0])),
+                                 sq.eq(block.p[:16])]
                 return sd, [sc[0], sd[0]]
             near = [Signal.like(d, name=f"mul_in_{k}") for k, d in enumerate(diffs)]
             product = [Signal.like(sq, name=f"mul_out_{k}") for k, sq in enumerate(squares)]

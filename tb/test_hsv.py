@@ -6,6 +6,7 @@ import pytest
 
 from heliovision.hdl.model.hsv import HUE_TABLE, SAT_TABLE, SHIFT, hue_numerator, rgb2hsv, rgb2hsv_arithmetic
 from heliovision.hdl.model.pixel import frame_to_transfers
+from heliovision.hdl.sim import MULT18X18D
 from tb import images, runner
 from tb.scoreboard import compare_frames
 
@@ -158,11 +159,12 @@ except ImportError:  # pragma: no cover - cocotb is a test dependency
     pass
 
 
-def _sim(sim, **cfg):
-    runner.run(sim, "hsv", "heliovision.hdl.hsv:RGBToHSV", {}, "tb.test_hsv", env=cfg)
+def _sim(sim, products="fabric", **cfg):
+    runner.run(sim, f"hsv_{products}", "heliovision.hdl.hsv:RGBToHSV", {"products": products}, "tb.test_hsv",
+               env=cfg, extra_sources=[MULT18X18D] if products == "ecp5_dsp" else [])
 
 
-@pytest.mark.parametrize("pattern", ["random", "bursty"])
-def test_rtl_matches_model(sim, pattern):
-    _sim(sim, pattern=pattern, seed=21)
+@pytest.mark.parametrize("products,pattern", [("fabric", "random"), ("fabric", "bursty"), ("ecp5_dsp", "bursty")])
+def test_rtl_matches_model(sim, products, pattern):
+    _sim(sim, products, pattern=pattern, seed=21)
 

@@ -2,6 +2,7 @@
 
 import os
 
+import pytest
 from amaranth import Module
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
@@ -42,12 +43,15 @@ def test_lint_fails_an_ignored_input(tmp_path):
     assert len(problems) == 1 and "UNUSEDSIGNAL" in problems[0] and "'b'" in problems[0]
 
 
-def test_lint_passes_a_core_with_ecp5_multiplier_blocks(tmp_path):
+@pytest.mark.parametrize("core", ["ssd_group", "hsv"])
+def test_lint_passes_a_core_with_ecp5_multiplier_blocks(tmp_path, core):
     """An instantiated MULT18X18D is linted against its model (``hdl/sim/mult18x18d.v``)."""
+    from heliovision.hdl.hsv import RGBToHSV
     from heliovision.hdl.ssd_group import SSDGroup
 
-    path = tmp_path / "ssd_group_ecp5.v"
-    path.write_text(to_verilog(SSDGroup(squares="ecp5_dsp"), "ssd_group_ecp5"))
+    design = SSDGroup(squares="ecp5_dsp") if core == "ssd_group" else RGBToHSV(products="ecp5_dsp")
+    path = tmp_path / f"{core}_ecp5.v"
+    path.write_text(to_verilog(design, f"{core}_ecp5"))
     sim = simulators.verilator()
     assert lint.lint(path, sim.binary, {**os.environ, **sim.env}) == []
 

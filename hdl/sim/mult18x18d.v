@@ -1,5 +1,5 @@
 // Behavioural model of the Lattice ECP5 sysDSP multiplier MULT18X18D, for simulation only: the
-// subset heliovision.hdl.ecp5_square uses (docs/implementation.md). The A and B inputs (signed or
+// subset heliovision.hdl.ecp5_multiplier uses (docs/implementation.md). The A and B inputs (signed or
 // not, by SIGNEDA/SIGNEDB), their input registers, the pipeline register and the output register,
 // each either absent ("NONE") or on CLK0 with the clock enable CEk and synchronous reset RSTk its
 // parameters name. Other modes (the C input, SOURCEA/B shift chains, clocks 1-3, asynchronous reset,
