@@ -137,7 +137,13 @@ class FrameStore(wiring.Component):
         with m.If(req.ready):
             m.d.sync += [req.valid.eq(0), final_pending.eq(0)]
         # A frame starts with every sof at the start, also one dropped for its eol (it ends at once).
-        with m.If(start & ((take & i.payload.sof) | (f.eol_bad & i.payload.sof))):
+        # Its number is counted a cycle later, from a register: the start decision lay at the end of
+        # the path through `take` into the enables of these 64 flip-flops (timing). No use of the
+        # number comes sooner: a frame's last write completes at least 2 cycles after its first pixel
+        # (frames of 2 pixels or more), and the frame before completes at the latest in that cycle.
+        started = Signal()
+        m.d.sync += started.eq(start & ((take & i.payload.sof) | (f.eol_bad & i.payload.sof)))
+        with m.If(started):
             m.d.sync += [number.eq(self.frames), before.eq(self.frames - 1), self.frames.eq(self.frames + 1)]
         with m.If(take):
             m.d.sync += [x.eq(x + 1), line_end.eq(x == W - 2)]

@@ -212,7 +212,10 @@ def test_rtl_resynchronises_after_frame_errors(sim):
     _sim(sim, [22, 10], kinds=KINDS, faults=faults, pattern="random", matcher_delay=0, seed=63)
 
 
-def test_rtl_one_pixel_wide_frames(sim):
+@pytest.mark.parametrize("size,pattern", [([1, 6], "random"), ([2, 1], "none")])
+def test_rtl_one_pixel_wide_and_two_pixel_frames(sim, size, pattern):
     """A frame one pixel wide ends a word and a row at its first pixel, where the row address is
-    the slot's just chosen (the store's only such case)."""
-    _sim(sim, [1, 6], kinds=KINDS, pattern="random", matcher_delay=0, seed=65)
+    the slot's just chosen (the store's only such case); back-to-back frames of two pixels, the
+    smallest, complete 2 cycles after they start, as soon as the frame number counted a cycle late
+    may be used."""
+    _sim(sim, size, kinds=KINDS, pattern=pattern, matcher_delay=0, seed=65)
