@@ -35,6 +35,7 @@ class ColourPipeline(wiring.Component):
     thresholds, enable : In
         As for :class:`ColourClassifier`.
     frames, frame_errors, dropped, error, count, overflow : Out
+    clear : In(1)
         As for :class:`StreakFinder`.
     seen_hsv, seen_mask : Out(:class:`heliovision.hdl.tap.Observed`)
         The transfers of the HSV and class-mask images inside, for the sensor's image tap.
@@ -48,7 +49,7 @@ class ColourPipeline(wiring.Component):
             "i": In(pixel_stream(RGBLayout())), "o": Out(stream.Signature(StreakLayout(width, height))),
             "thresholds": In(thresholds_port()), "enable": In(MAX_CLASSES),
             **{name: Out(1 if name == "error" else 32) for name in STATUS},
-            "seen_hsv": Out(Observed()), "seen_mask": Out(Observed()),
+            "seen_hsv": Out(Observed()), "seen_mask": Out(Observed()), "clear": In(1),
         })
 
     def elaborate(self, platform):

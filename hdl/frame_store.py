@@ -53,6 +53,9 @@ class FrameStore(wiring.Component):
         Number of the frame being written (frames are numbered from 0 at reset).
     frames, frame_errors, dropped, error
         Framing status (``docs/pixel_stream.md``); ``frames`` counts frames started.
+    clear : In(1)
+        Restarts ``stored``, ``skipped``, ``frame_errors`` and ``dropped``: 0 in the next cycle (an
+        event in ``clear``'s cycle is not counted). ``frames``, which numbers the frames, goes on.
     """
 
     def __init__(self, width=640, height=480, slots=8, addr_bits=ADDR_BITS):
@@ -67,7 +70,7 @@ class FrameStore(wiring.Component):
             "i": In(pixel_stream(8)), "mem": Out(stream.Signature(SRAMRequest(addr_bits))),
             "pair": Out(stream.Signature(PairLayout(addr_bits))), "pair_done": In(1),
             "stored": Out(32), "skipped": Out(32), "frame": Out(16),
-            "frames": Out(32), "frame_errors": Out(32), "dropped": Out(32), "error": Out(1),
+            "frames": Out(32), "frame_errors": Out(32), "dropped": Out(32), "error": Out(1), "clear": In(1),
         })
 
     def elaborate(self, platform):
@@ -196,4 +199,6 @@ class FrameStore(wiring.Component):
                              pend_sf.eq(number), pend_valid.eq(1)]
                 with m.If(pend_valid & ~move):
                     m.d.sync += self.skipped.eq(self.skipped + 1)
+        with m.If(self.clear):                       # last: it wins over the counts above
+            m.d.sync += [self.stored.eq(0), self.skipped.eq(0), self.frame_errors.eq(0), self.dropped.eq(0)]
         return m

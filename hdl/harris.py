@@ -156,7 +156,7 @@ class HarrisSuppress(wiring.Component):
             "features": Out(stream.Signature(FeatureRecord())),
             "threshold": In(spec.STRENGTH_BITS),
             "frame_features": Out(FRAME_FEATURES_BITS),
-            "overflow": Out(32),
+            "overflow": Out(32), "clear": In(1),
         }
         if histogram:
             members.update(hist_bin=In(range(spec.HIST_BINS)), hist=Out(HistogramBin()))
@@ -211,6 +211,8 @@ class HarrisSuppress(wiring.Component):
                 m.d.sync += count.eq(count + 1)
             with m.Else():
                 m.d.sync += self.overflow.eq(self.overflow + 1)
+        with m.If(self.clear):
+            m.d.sync += self.overflow.eq(0)
         with m.If(step & s1.eof):
             m.d.sync += [self.frame_features.eq(count), count.eq(0)]
         if self.histogram:
@@ -328,6 +330,9 @@ class Harris(wiring.Component):
         are updated i + 1 cycles after that frame's end-of-frame record.
     frames, frame_errors, dropped, error
         Input framing status (``docs/pixel_stream.md``).
+    clear : In(1)
+        Restarts ``overflow``, ``frames``, ``frame_errors`` and ``dropped``: 0 in the next cycle (an
+        event in ``clear``'s cycle is not counted). The histogram's frame numbers go on.
     """
 
     def __init__(self, width=640, height=480, nms=True, fifo_depth=4096, histogram=True):
@@ -343,7 +348,7 @@ class Harris(wiring.Component):
             "features": Out(stream.Signature(FeatureRecord())),
             "threshold": In(spec.STRENGTH_BITS),
             "frame_features": Out(FRAME_FEATURES_BITS), "overflow": Out(32),
-            "frames": Out(32), "frame_errors": Out(32), "dropped": Out(32), "error": Out(1),
+            "frames": Out(32), "frame_errors": Out(32), "dropped": Out(32), "error": Out(1), "clear": In(1),
         }
         if histogram:
             members.update(hist_bin=In(range(spec.HIST_BINS)), hist=Out(HistogramBin()))
@@ -373,7 +378,7 @@ class Harris(wiring.Component):
         connect(m, sup.response, wiring.flipped(self.response))
         connect(m, sup.features, wiring.flipped(self.features))
         m.d.comb += [
-            sup.threshold.eq(self.threshold),
+            sup.threshold.eq(self.threshold), sup.clear.eq(self.clear), gw.clear.eq(self.clear),
             self.frame_features.eq(sup.frame_features), self.overflow.eq(sup.overflow),
             self.frames.eq(gw.frames), self.frame_errors.eq(gw.frame_errors),
             self.dropped.eq(gw.dropped), self.error.eq(gw.error),

@@ -83,6 +83,9 @@ class Matcher(wiring.Component):
     matched, skipped, stale, overflow : Out(32)
         Matches output; features skipped because their template leaves the frame; features
         discarded because their frame's pair was never offered; features lost to a full buffer.
+    clear : In(1)
+        Restarts ``matched``, ``skipped``, ``stale`` and ``overflow``: 0 in the next cycle (an event
+        in ``clear``'s cycle is not counted).
     """
 
     def __init__(self, width=640, height=480, groups=1, lanes=4, buffer_depth=8192, addr_bits=ADDR_BITS,
@@ -107,7 +110,7 @@ class Matcher(wiring.Component):
             "mem": Out(client_port(addr_bits)),
             "matches": Out(stream.Signature(MatchLayout())), "done": Out(1),
             "template_frame": Out(16), "frame_matches": Out(16),
-            "matched": Out(32), "skipped": Out(32), "stale": Out(32), "overflow": Out(32),
+            "matched": Out(32), "skipped": Out(32), "stale": Out(32), "overflow": Out(32), "clear": In(1),
         })
 
     def elaborate(self, platform):
@@ -118,6 +121,8 @@ class Matcher(wiring.Component):
         head = self._head(m, buf)
         frame_count = self._collect(m)
         self._dispatch(m, buf, head, frame_count)
+        with m.If(self.clear):                       # last: it wins over the counts
+            m.d.sync += [self.matched.eq(0), self.skipped.eq(0), self.stale.eq(0), self.overflow.eq(0)]
         return m
 
     def _buffer(self, m):

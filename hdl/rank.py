@@ -26,6 +26,9 @@ class RankTransform(wiring.Component):
     o : Out(pixel_stream(5))
     frames, frame_errors, dropped, error
         Input framing status (``docs/pixel_stream.md``).
+    clear : In(1)
+        Restarts ``frames``, ``frame_errors`` and ``dropped``: 0 in the next cycle (an event in
+        ``clear``'s cycle is not counted).
     """
 
     def __init__(self, width=640, height=480):
@@ -33,7 +36,7 @@ class RankTransform(wiring.Component):
         self.width, self.height = width, height
         super().__init__({
             "i": In(pixel_stream(8)), "o": Out(pixel_stream(RANK_BITS)),
-            "frames": Out(32), "frame_errors": Out(32), "dropped": Out(32), "error": Out(1),
+            "frames": Out(32), "frame_errors": Out(32), "dropped": Out(32), "error": Out(1), "clear": In(1),
         })
 
     def elaborate(self, platform):
@@ -50,5 +53,6 @@ class RankTransform(wiring.Component):
         s2 = p.stage(lo=sum(bits[:12]), hi=sum(bits[12:]), inside=s1.inside, sof=s1.sof, eol=s1.eol)
         p.output(data=(s2.lo + s2.hi) & s2.inside.replicate(RANK_BITS), sof=s2.sof, eol=s2.eol)
         m.d.comb += [self.frames.eq(win.frames), self.frame_errors.eq(win.frame_errors),
-                     self.dropped.eq(win.dropped), self.error.eq(win.error)]
+                     self.dropped.eq(win.dropped), self.error.eq(win.error),
+                     win.clear.eq(self.clear)]
         return m

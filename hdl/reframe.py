@@ -35,13 +35,16 @@ class Reframer(wiring.Component):
         The source knows the current frame is over (the camera ingress saw ``frame_valid`` fall
         on a wrong-size frame, or lost pixels and drops the rest of it).
     padded, cut : Out(32)
+    clear : In(1)
+        Restarts ``padded`` and ``cut``: 0 in the next cycle (an event in ``clear``'s cycle is not counted).
     """
 
     def __init__(self, width, height):
         check_geometry(width, height)
         self.width, self.height = width, height
         super().__init__({"i": In(pixel_stream(RGBLayout())), "o": Out(pixel_stream(RGBLayout())),
-                          "ended": In(1), "padded": Out(32), "cut": Out(32)})
+                          "ended": In(1), "padded": Out(32), "cut": Out(32),
+                          "clear": In(1)})
 
     def elaborate(self, platform):
         m = Module()
@@ -80,6 +83,8 @@ class Reframer(wiring.Component):
                 with m.If(~i.payload.eol & last_x):
                     m.d.sync += skip.eq(1)
         self._advance(m, x, y, in_frame, pad_line, pad_frame, ended, skip)
+        with m.If(self.clear):                       # last: it wins over the counts above
+            m.d.sync += [self.padded.eq(0), self.cut.eq(0)]
         return m
 
     def _advance(self, m, x, y, in_frame, pad_line, pad_frame, ended, skip):

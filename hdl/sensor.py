@@ -125,6 +125,7 @@ class VisionSensor(wiring.Component):
         """The camera ingress (or the stream port) and the reframer; returns the pixel stream of whole
         frames and the counters."""
         m.submodules.reframe = reframe = Reframer(self.width, self.height)
+        m.d.comb += reframe.clear.eq(clear)
         status = {"reframe.padded": reframe.padded, "reframe.cut": reframe.cut}
         if not self.camera:
             connect(m, wiring.flipped(self.i), reframe.i)
@@ -171,15 +172,16 @@ class VisionSensor(wiring.Component):
             m.d.sync += waited.eq(waited + 1)
         with m.If(release):
             m.d.sync += [opened.eq(1), waited.eq(0), admit.eq(bank.control[0])]
+            with m.If(bank.control[0]):
+                m.d.sync += entered.eq(entered + 1)
+            with m.Else():
+                m.d.sync += discarded.eq(discarded + 1)
+        with m.If(release):
             m.d.sync += [self._active["threshold"].eq(bank.threshold[:13]),
                          self._active["enable"].eq(bank.class_enable[:MAX_CLASSES]),
                          self._active["classes"].eq(Cat(*(Cat(getattr(bank, f"class{k}_hs"),
                                                               getattr(bank, f"class{k}_v")[:16])
                                                           for k in range(MAX_CLASSES))))]
-            with m.If(bank.control[0]):
-                m.d.sync += entered.eq(entered + 1)
-            with m.Else():
-                m.d.sync += discarded.eq(discarded + 1)
         # Pixels of an admitted frame pass, those of a discarded one are taken and dropped; the
         # configuration latched at the release applies to the whole frame (its sof included).
         hold = sof & ~opened & ~release
@@ -189,7 +191,11 @@ class VisionSensor(wiring.Component):
                      source.ready.eq(~hold & (~passing | out.ready))]
         with m.If(source.valid & source.ready & source.payload.sof):
             m.d.sync += opened.eq(0)
-        m.d.comb += [bank.frames_in.eq(entered), bank.frames_discarded.eq(discarded)]
+        # The gate compares `entered` with the cores' frame counts: it reads from a base, not cleared.
+        m.d.comb += [bank.frames_in.eq(_since_clear(m, "frames_in", entered, self._clear)),
+                     bank.frames_discarded.eq(discarded)]
+        with m.If(self._clear):
+            m.d.sync += discarded.eq(0)
         _count(m, self._gate_timeouts, release & ~idle, self._clear)
         status["gate.timeouts"] = self._gate_timeouts
         return out
@@ -246,6 +252,7 @@ class VisionSensor(wiring.Component):
         self._matcher, self._colour, self._sram = matcher, colour, sram
         units = {"harris": harris, "store": store, "matcher": matcher, "colour": colour, "sram": sram,
                  "rank": rank}
+        m.d.comb += [unit.clear.eq(self._clear) for unit in units.values()]
         return {path: getattr(units[path.split(".")[0]], path.split(".")[1])
                 for _, path, _ in regs.STATUS if path.split(".")[0] in units}
 
@@ -259,7 +266,7 @@ class VisionSensor(wiring.Component):
                              seen.pixel.eol.eq(image.payload.eol), seen.pixel.data.eq(image.payload.data)]
             else:
                 m.d.comb += seen.eq(image)
-        m.d.comb += tap.select.eq(bank.tap[:3])
+        m.d.comb += [tap.select.eq(bank.tap[:3]), tap.clear.eq(self._clear)]
         connect(m, tap.o, wiring.flipped(self.tap))
         self._tap_lost = tap.lost
 
@@ -327,20 +334,15 @@ class VisionSensor(wiring.Component):
             m.d.sync += frames_seen.eq(self._colour.frames)
 
     def _status(self, m, bank, status, clear):
-        """Status registers (a core's counters restart at CLEAR by keeping a base; the top level's
-        own are cleared) and the interrupt.
-
-        A counter with a base reads from a register of ``raw − base`` (0 in the cycle after CLEAR), so
-        the subtraction does not share a cycle with the bank's read multiplexer (timing): it counts
-        the events up to the cycle before, like a cleared one."""
+        """Status registers and the interrupt. The cores restart their counters at CLEAR (the camera
+        through its clock crossing), except ``COLOUR_FRAMES``, which the frame gate follows (as it
+        follows ``FRAMES_IN``): it is kept with its value at CLEAR as a base (``_since_clear``)."""
         error_sources = []
         for name, path, _ in regs.STATUS:
             if path not in status:                      # no camera: its counters read 0
                 continue
             raw = status[path]
-            kept = path.startswith("camera.") or name in ("MATCH_FRAME", "MATCH_FRAME_MATCHES",
-                                                           "HARRIS_FRAME_FEATURES", "COLOUR_COUNT")
-            value = raw if kept else _since_clear(m, name.lower(), raw, clear)
+            value = _since_clear(m, name.lower(), raw, clear) if name == "COLOUR_FRAMES" else raw
             m.d.comb += getattr(bank, name.lower()).eq(value)
             if name in ("CAM_LOST", "CAM_BAD_LINES", "CAM_BAD_FRAMES", "HARRIS_FRAME_ERRORS",
                         "HARRIS_OVERFLOW", "STORE_FRAME_ERRORS", "MATCH_OVERFLOW", "COLOUR_FRAME_ERRORS",
@@ -348,14 +350,14 @@ class VisionSensor(wiring.Component):
                 error_sources.append(raw)
         m.d.comb += [bank.match_lost.eq(status["match.lost"]), bank.streak_lost.eq(status["streak.lost"]),
                      bank.gate_timeouts.eq(status["gate.timeouts"]),
-                     bank.tap_lost.eq(_since_clear(m, "tap_lost", self._tap_lost, clear))]
+                     bank.tap_lost.eq(self._tap_lost)]
         error_sources.append(self._tap_lost)
         m.d.comb += [bank.clear.eq(clear), bank.bus_unmapped.eq(bank.unmapped),
                      bank.bus_ro_writes.eq(bank.ro_writes), bank.bus_empty_reads.eq(bank.empty_reads)]
         changed = list(self._lost.values())        # the losts counted here: the events themselves
-        for k, raw in enumerate(error_sources):
+        for k, raw in enumerate(error_sources):     # cleared in the cycle after CLEAR: no change then
             last = Signal(len(raw), name=f"error_last{k}")
-            m.d.sync += last.eq(raw)
+            m.d.sync += last.eq(Mux(clear, 0, raw))
             changed.append(last != raw)
         error = Signal()
         m.d.comb += error.eq(Cat(*changed).any())      # an expression: never X under Icarus at time 0
@@ -364,19 +366,24 @@ class VisionSensor(wiring.Component):
 
 
 def _count(m, counter, event, clear):
-    """``counter`` counts ``event`` cycles, restarting at ``clear`` (an event in that cycle is the
-    first after it, as for a counter with a base)."""
+    """``counter`` counts ``event`` cycles, restarting at ``clear`` as the cores' counters do: 0 in
+    the next cycle (an event in ``clear``'s cycle is not counted)."""
     with m.If(clear):
-        m.d.sync += counter.eq(event)
+        m.d.sync += counter.eq(0)
     with m.Elif(event):
         m.d.sync += counter.eq(counter + 1)
 
 
 def _since_clear(m, name, raw, clear):
-    """Counter ``raw`` since the last ``clear`` (which keeps its value as a base), through a register."""
+    """Counter ``raw`` since the last ``clear``, through a register (the subtraction does not meet the
+    bank's read multiplexer in one cycle: timing), counted as the cores count: its value a cycle
+    after ``clear`` is the base, so an event in ``clear``'s cycle is not counted."""
     base, value = Signal(len(raw), name=f"{name}_base"), Signal(len(raw), name=f"{name}_since_clear")
-    with m.If(clear):
-        m.d.sync += [base.eq(raw), value.eq(0)]
+    cleared = registered(m, f"{name}_cleared", clear)
+    with m.If(cleared):
+        m.d.sync += base.eq(raw)
+    with m.If(clear | cleared):
+        m.d.sync += value.eq(0)
     with m.Else():
         m.d.sync += value.eq(raw - base)
     return value

@@ -62,6 +62,8 @@ class SRAMController(wiring.Component):
         ``latency`` is outside 1..4: no request is granted until it is corrected.
     reads, writes, stalls : Out(32) each, per port (``a_reads`` …)
         Accesses served, and cycles a port offered a request that was not granted.
+    clear : In(1)
+        Restarts those counters: 0 in the next cycle (an event in ``clear``'s cycle is not counted).
     """
 
     def __init__(self, addr_bits=ADDR_BITS, resp_depth=8):
@@ -70,7 +72,7 @@ class SRAMController(wiring.Component):
         self.addr_bits, self.resp_depth = addr_bits, resp_depth
         members = {
             "a": In(client_port(addr_bits)), "b": In(client_port(addr_bits)),
-            "bus": Out(sram_bus(addr_bits)), "latency": In(3), "config_error": Out(1),
+            "bus": Out(sram_bus(addr_bits)), "latency": In(3), "config_error": Out(1), "clear": In(1),
         }
         for port in "ab":
             members.update({f"{port}_reads": Out(32), f"{port}_writes": Out(32), f"{port}_stalls": Out(32)})
@@ -157,5 +159,7 @@ class SRAMController(wiring.Component):
                 m.d.sync += getattr(self, f"{name}_reads").eq(getattr(self, f"{name}_reads") + 1)
             with m.If(port.req.valid & ~granted):
                 m.d.sync += getattr(self, f"{name}_stalls").eq(getattr(self, f"{name}_stalls") + 1)
+            with m.If(self.clear):                   # last: it wins over the counts above
+                m.d.sync += [getattr(self, f"{name}_{n}").eq(0) for n in ("reads", "writes", "stalls")]
         return m
 

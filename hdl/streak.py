@@ -71,6 +71,10 @@ class StreakFinder(wiring.Component):
         Records queued for the last completed frame (what the consumer reads for it).
     overflow : Out(32)
         Records lost because the FIFO was full, since reset (wrapping).
+    clear : In(1)
+        Restarts ``frame_errors``, ``dropped`` and ``overflow``: 0 in the next cycle (the counters
+        lag the pixels by two cycles; what they have not counted by ``clear``'s cycle is not
+        counted). ``frames`` and ``count`` go on (the sensor's frame gate follows ``frames``).
     """
 
     def __init__(self, width=640, height=480, depth=16):
@@ -81,7 +85,7 @@ class StreakFinder(wiring.Component):
         super().__init__({
             "i": In(pixel_stream(8)), "o": Out(stream.Signature(StreakLayout(width, height))),
             "frames": Out(32), "frame_errors": Out(32), "dropped": Out(32), "error": Out(1),
-            "count": Out(32), "overflow": Out(32),
+            "count": Out(32), "overflow": Out(32), "clear": In(1),
         })
 
     def elaborate(self, platform):
@@ -221,3 +225,5 @@ def _account(m, status, acc, **events):
     with m.If(e["last_px"]):
         m.d.sync += [acc.eq(0), status.frames.eq(status.frames + 1 + e["early"]),
                      status.count.eq(Mux(e["early"], 0, acc) + e["queued"])]
+    with m.If(status.clear):
+        m.d.sync += [status.overflow.eq(0), status.dropped.eq(0), status.frame_errors.eq(0)]

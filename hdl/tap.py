@@ -46,12 +46,15 @@ class ImageTap(wiring.Component):
         0: off; k: ``SOURCES[k - 1]``.
     o : Out(pixel_stream(TAP_BITS))
     lost : Out(32)
+    clear : In(1)
+        Restarts ``lost``: 0 in the next cycle (an event in ``clear``'s cycle is not counted).
     """
 
     def __init__(self, height, depth=512):
         self.height, self.depth = height, depth
         super().__init__({"sources": In(data.ArrayLayout(Observed(), len(SOURCES))), "select": In(3),
-                          "o": Out(pixel_stream(TAP_BITS)), "lost": Out(32)})
+                          "o": Out(pixel_stream(TAP_BITS)), "lost": Out(32),
+                          "clear": In(1)})
 
     def elaborate(self, platform):
         m = Module()
@@ -85,4 +88,6 @@ class ImageTap(wiring.Component):
             with m.If(Mux(starts, 1, lines + 1) == self.height):
                 m.d.sync += in_frame.eq(0)
         m.d.comb += [self.o.valid.eq(fifo.r_rdy), self.o.payload.eq(fifo.r_data), fifo.r_en.eq(self.o.ready)]
+        with m.If(self.clear):                       # last: it wins over the count above
+            m.d.sync += self.lost.eq(0)
         return m

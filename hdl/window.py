@@ -59,6 +59,9 @@ class WindowGenerator(wiring.Component):
         Pixels accepted and discarded while resynchronising.
     error : Out(1)
         High while the current frame is errored or the core is waiting for ``sof`` after an error.
+    clear : In(1)
+        Restarts ``frames``, ``frame_errors`` and ``dropped``: 0 in the next cycle (an event in
+        ``clear``'s cycle is not counted).
     """
 
     def __init__(self, n=3, shape=8, width=640, height=480):
@@ -70,7 +73,7 @@ class WindowGenerator(wiring.Component):
         super().__init__({
             "i": In(pixel_stream(shape)),
             "o": Out(stream.Signature(WindowLayout(shape, n, width, height))),
-            "frames": Out(32), "frame_errors": Out(32), "dropped": Out(32), "error": Out(1),
+            "frames": Out(32), "frame_errors": Out(32), "dropped": Out(32), "error": Out(1), "clear": In(1),
         })
 
     def elaborate(self, platform):
@@ -154,4 +157,6 @@ class WindowGenerator(wiring.Component):
                              self.frames.eq(self.frames + 1)]
         with m.Elif(o.ready):
             m.d.sync += o.valid.eq(0)
+        with m.If(self.clear):                       # last: it wins over the counts above
+            m.d.sync += [self.frames.eq(0), self.frame_errors.eq(0), self.dropped.eq(0)]
         return m

@@ -32,7 +32,7 @@ class CoreTB:
         Seed of the pause patterns; each stream gets its own derived seed.
     sources, sinks : tuple of str
         Stream ports the testbench drives and collects; they are held idle from time zero so
-        that no undriven (``Z``) input reaches the DUT.
+        that no undriven (``Z``) input reaches the DUT (and so is a ``clear`` input, low).
     """
 
     def __init__(self, dut, pattern="none", seed=0, sources=("i",), sinks=("o",)):
@@ -44,6 +44,8 @@ class CoreTB:
             getattr(dut, f"{name}__payload").value = 0
         for name in sinks:
             getattr(dut, f"{name}__ready").value = 0
+        if hasattr(dut, "clear"):           # a core's counter restart, held off unless a test drives it
+            dut.clear.value = 0
         Clock(dut.clk, CLOCK_NS, unit="ns").start()
 
     async def reset(self, cycles=3):

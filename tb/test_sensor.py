@@ -283,9 +283,18 @@ async def _run(dut):
     if cfg["scenario"] == "faults":
         lost = {name: await cpu.read1(name) for name in ("MATCH_LOST", "STREAK_LOST")}
         assert all(lost.values()), f"a processor that stopped reading lost nothing: {lost}"
-    await cpu.write("COMMAND", 1)                              # clear
-    for name in ("CAM_FRAMES", "HARRIS_FRAMES", "MATCH_MATCHED", "BUS_UNMAPPED", "MATCH_LOST", "STREAK_LOST"):
+    # CLEAR restarts every counter (each core its own) and raises no ERROR, though error counts fall.
+    await cpu.write("IRQ_PENDING", await cpu.read1("IRQ_PENDING"))
+    await cpu.write("COMMAND", 1)
+    kept = {"HARRIS_FRAME_FEATURES", "MATCH_FRAME", "MATCH_FRAME_MATCHES", "COLOUR_COUNT"}
+    cleared = [name for name, _, _ in regs.STATUS if name not in kept]
+    cleared += ["FRAMES_IN", "FRAMES_DISCARDED", "GATE_TIMEOUTS", "MATCH_LOST", "STREAK_LOST", "TAP_LOST",
+                "BUS_UNMAPPED", "BUS_RO_WRITES", "BUS_EMPTY_READS"]
+    assert status["CAM_FRAMES"] and status["FRAMES_IN"], "nothing counted before CLEAR: the check tests nothing"
+    for name in cleared:
         compare_values(f"{name} after CLEAR", 0, await cpu.read1(name))
+    error = regs.BY_NAME["IRQ_PENDING"].fields[2]
+    compare_values("IRQ_PENDING.ERROR after CLEAR", 0, error.get(await cpu.read1("IRQ_PENDING")))
 
 
 run_sensor = cocotb.test()(_run)
