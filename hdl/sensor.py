@@ -176,7 +176,11 @@ class VisionSensor(wiring.Component):
                 m.d.sync += entered.eq(entered + 1)
             with m.Else():
                 m.d.sync += discarded.eq(discarded + 1)
-        with m.If(release):
+        # The cores' configuration is latched a cycle after the release, from a register: its ~400
+        # enables pulled `release` across the chip, away from the gate (timing). The frame's first
+        # pixel reaches a core that reads them 7 cycles after the release at the earliest (the
+        # colour path's slice and HSV stages).
+        with m.If(registered(m, "config_latch", release)):
             m.d.sync += [self._active["threshold"].eq(bank.threshold[:13]),
                          self._active["enable"].eq(bank.class_enable[:MAX_CLASSES]),
                          self._active["classes"].eq(Cat(*(Cat(getattr(bank, f"class{k}_hs"),
