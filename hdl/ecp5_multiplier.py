@@ -13,6 +13,10 @@ from amaranth import ClockSignal, Instance, Module, ResetSignal, Signal, signed
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
+#: Ways a core forms its products (``products=…`` of HSV and the dispatcher): ``*`` in the fabric
+#: (a DSP48 each on the Virtex-4), or :class:`ECP5Multiplier` blocks for the ECP5 flow.
+PRODUCTS = ("fabric", "ecp5_dsp")
+
 
 class ECP5Multiplier(wiring.Component):
     """``p = a · b`` (signed) through two or three registers inside a ``MULT18X18D``.

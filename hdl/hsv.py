@@ -5,13 +5,10 @@ from amaranth.lib import data, wiring
 from amaranth.lib.memory import Memory
 from amaranth.lib.wiring import In, Out
 
-from heliovision.hdl.ecp5_multiplier import ECP5Multiplier
+from heliovision.hdl.ecp5_multiplier import PRODUCTS, ECP5Multiplier
 from heliovision.hdl.model.hsv import HUE_TABLE, SAT_TABLE, SHIFT
 from heliovision.hdl.pipeline import Pipeline
 from heliovision.hdl.pixel import RGBLayout, pixel_stream
-
-#: ways of forming the two products (``RGBToHSV(products=…)``)
-PRODUCTS = ("fabric", "ecp5_dsp")
 
 
 class HSVLayout(data.StructLayout):

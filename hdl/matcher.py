@@ -10,6 +10,7 @@ from amaranth.lib import data, stream, wiring
 from amaranth.lib.wiring import In, Out
 
 from heliovision.hdl.banked_fifo import BankedFIFO
+from heliovision.hdl.ecp5_multiplier import PRODUCTS, ECP5Multiplier
 from heliovision.hdl.frame_store import PairLayout
 from heliovision.hdl.harris import FeatureRecord
 from heliovision.hdl.model.frame_store import slot_geometry
@@ -53,6 +54,11 @@ class Matcher(wiring.Component):
         (block RAM), ``"multiplier"`` (DSP48s) or ``"ecp5_dsp"`` (ECP5 multiplier blocks); see
         :class:`heliovision.hdl.ssd_group.SSDGroup`.
         Mixing them spends both resources where one alone would run out.
+    products : str
+        How the search offset's linear part is multiplied (four products per feature):
+        ``"fabric"`` (``*``, a DSP48 each on the Virtex-4) or ``"ecp5_dsp"`` (ECP5 multiplier blocks
+        with their registers inside, :class:`heliovision.hdl.ecp5_multiplier.ECP5Multiplier`; for
+        the ECP5 flow). Same values and cycles.
     buffer_depth : int
         Features the dispatcher holds. It must hold a frame's features while the next frame is
         stored and the frame's own while its pair is matched: 8,192 for two of the paper's 2,636.
@@ -89,7 +95,7 @@ class Matcher(wiring.Component):
     """
 
     def __init__(self, width=640, height=480, groups=1, lanes=4, buffer_depth=8192, addr_bits=ADDR_BITS,
-                 squares="table"):
+                 squares="table", products="fabric"):
         check_geometry(width, height)
         if width < SW or height < SH:
             raise ValueError(f"frames must be at least {SW} × {SH}, the search area")
@@ -98,6 +104,9 @@ class Matcher(wiring.Component):
         self.width, self.height, self.groups, self.lanes = width, height, groups, lanes
         self.buffer_depth, self.addr_bits = buffer_depth, addr_bits
         self.words_per_row, _ = slot_geometry(width, height, 8, addr_bits)
+        if products not in PRODUCTS:
+            raise ValueError(f"products must be one of {', '.join(PRODUCTS)}, not {products!r}")
+        self.products = products
         self.squares = (squares,) * groups if isinstance(squares, str) else tuple(squares)
         if len(self.squares) != groups:
             raise ValueError(f"squares: one entry per group expected, {groups} group(s), {len(self.squares)} given")
@@ -165,10 +174,12 @@ class Matcher(wiring.Component):
                          lo_y.eq(SH // 2 - self.search_dy), hi_y.eq(H - SH // 2 - self.search_dy),
                          p.eq(self.search_p), q.eq(self.search_q)]
 
-        head, loaded, turned, moved, head_valid = Signal(BufferEntry()), Signal(), Signal(), Signal(), Signal()
+        head, loaded, turned, multiplied, moved, head_valid = (Signal(BufferEntry(), name="head"),
+                                                               *(Signal(name=n) for n in ("loaded", "turned",
+                                                                 "multiplied", "moved", "head_valid")))
         fetched = Signal()
         fits, sx, sy = Signal(), Signal(10), Signal(9)
-        busy = loaded | turned | moved | head_valid
+        busy = loaded | turned | multiplied | moved | head_valid
         m.d.comb += fifo.r_en.eq(~busy & ~fetched)
         m.d.sync += fetched.eq(fifo.r_en & fifo.r_rdy)
         u, v = Signal(signed(11)), Signal(signed(10))            # the head's position from the centre
@@ -176,13 +187,17 @@ class Matcher(wiring.Component):
         with m.If(fetched):
             m.d.sync += [head.eq(fifo.r_data), loaded.eq(1), u.eq(entry.x - (W >> 1)), v.eq(entry.y - (H >> 1))]
         x, y = head.x, head.y
-        pu, qv, qu, pv = (Signal(signed(LINEAR_BITS + 11), name=n) for n in ("pu", "qv", "qu", "pv"))
         mx, my = Signal(signed(13)), Signal(signed(12))          # the feature moved by the linear part
+        # The four products are registered on both sides (operands at `loaded`, products at `turned`),
+        # so that no route to or from a multiplier shares a cycle with the multiplication (timing).
+        pu, qv, qu, pv = self._products(m, [(p, u), (q, v), (q, u), (p, v)], loaded, turned)
         with m.If(loaded):
-            m.d.sync += [loaded.eq(0), turned.eq(1), pu.eq(p * u), qv.eq(q * v), qu.eq(q * u), pv.eq(p * v)]
-        half = 1 << (LINEAR_FRAC - 1)
+            m.d.sync += [loaded.eq(0), turned.eq(1)]
         with m.If(turned):
-            m.d.sync += [turned.eq(0), moved.eq(1),
+            m.d.sync += [turned.eq(0), multiplied.eq(1)]
+        half = 1 << (LINEAR_FRAC - 1)
+        with m.If(multiplied):
+            m.d.sync += [multiplied.eq(0), moved.eq(1),
                          mx.eq(x + ((pu - qv + half) >> LINEAR_FRAC)), my.eq(y + ((qu + pv + half) >> LINEAR_FRAC))]
         with m.If(moved):
             m.d.sync += [
@@ -194,10 +209,30 @@ class Matcher(wiring.Component):
         # A head loaded before its pair was taken has its corner from the previous pair's offset:
         # taking a pair sends it through the head stage again (three cycles per pair, none per feature).
         with m.If(taking & busy):
-            m.d.sync += [loaded.eq(1), turned.eq(0), moved.eq(0), head_valid.eq(0)]
+            m.d.sync += [loaded.eq(1), turned.eq(0), multiplied.eq(0), moved.eq(0), head_valid.eq(0)]
         empty = ~busy & ~fetched & ~fifo.r_rdy
         return SimpleNamespace(entry=head, valid=head_valid, loaded=loaded, fits=fits, sx=sx, sy=sy, taking=taking,
                                empty=empty)
+
+    def _products(self, m, pairs, first, second):
+        """``a · b`` of each of ``pairs``: the operands registered where ``first`` is high, the
+        products where ``second`` is (in fabric registers, or those of ECP5 multiplier blocks with
+        ``products="ecp5_dsp"``); returns the products' registers."""
+        out = []
+        for k, (a, b) in enumerate(pairs):
+            if self.products == "ecp5_dsp":
+                m.submodules[f"linear_{k}"] = block = ECP5Multiplier(pipeline=False)
+                m.d.comb += [block.a.eq(a), block.b.eq(b), block.en.eq(Cat(first, second))]
+                out.append(block.p[:len(a) + len(b)].as_signed())
+                continue
+            ra, rb = Signal.like(a, name=f"linear_a{k}"), Signal.like(b, name=f"linear_b{k}")
+            prod = Signal(signed(len(a) + len(b)), name=f"linear_p{k}")
+            with m.If(first):
+                m.d.sync += [ra.eq(a), rb.eq(b)]
+            with m.If(second):
+                m.d.sync += prod.eq(ra * rb)
+            out.append(prod)
+        return out
 
     def _collect(self, m):
         """Matches leave in dispatch order, one group after the other: the count of the pair's matches."""

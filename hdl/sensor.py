@@ -70,10 +70,11 @@ class VisionSensor(wiring.Component):
     histogram : bool
         Harris's candidate histogram (default), read in ``HARRIS_HIST_0..30`` (``docs/harris.md``);
         False leaves it out of the detector, and those registers read 0.
-    hsv_products : str
-        How the colour pipeline's HSV conversion forms its two products: ``"fabric"`` (a DSP48 each
-        on the Virtex-4) or ``"ecp5_dsp"`` (ECP5 multiplier blocks with their registers inside, for
-        the ECP5 flow; :class:`heliovision.hdl.hsv.RGBToHSV`). Same values and latency.
+    products : str
+        How HSV's two products and the dispatcher's four (the search offset's linear part) are
+        formed: ``"fabric"`` (a DSP48 each on the Virtex-4) or ``"ecp5_dsp"`` (ECP5 multiplier
+        blocks with their registers inside, for the ECP5 flow; ``hdl/ecp5_multiplier.py``). Same
+        values and cycles.
 
     Attributes
     ----------
@@ -88,10 +89,10 @@ class VisionSensor(wiring.Component):
 
     def __init__(self, width=640, height=480, groups=GROUPS, lanes=4, camera=True, addr_bits=ADDR_BITS,
                  match_fifo=4096, streak_fifo=2048, tap_fifo=512, squares="table", histogram=True,
-                 hsv_products="fabric"):
+                 products="fabric"):
         self.width, self.height, self.groups, self.lanes = width, height, groups, lanes
         self.histogram = histogram
-        self.squares, self.hsv_products = squares, hsv_products
+        self.squares, self.products = squares, products
         self.camera, self.addr_bits = camera, addr_bits
         self.match_fifo, self.streak_fifo, self.tap_fifo = match_fifo, streak_fifo, tap_fifo
         slot_geometry(width, height, 8, addr_bits)              # raises when the SRAM is too small
@@ -223,7 +224,8 @@ class VisionSensor(wiring.Component):
         m.submodules.store = store = FrameStore(self.width, self.height, 8, self.addr_bits)
         connect(m, _slice(m, "store", gray_fork.o1), store.i)
         m.submodules.matcher = matcher = Matcher(self.width, self.height, self.groups, self.lanes,
-                                                 addr_bits=self.addr_bits, squares=self.squares)
+                                                 addr_bits=self.addr_bits, squares=self.squares,
+                                                 products=self.products)
         connect(m, harris.features, matcher.features)     # registered at Harris's FIFO (timing)
         connect(m, store.pair, matcher.pair)
         # The matcher samples the offset as it takes a pair, not at the frame gate: a processor that
@@ -241,7 +243,7 @@ class VisionSensor(wiring.Component):
         connect(m, _slice(m, "matcher_mem", matcher.mem.req), sram.b.req)
         connect(m, sram.b.resp, matcher.mem.resp)
         connect(m, sram.bus, wiring.flipped(self.sram))
-        m.submodules.colour = colour = ColourPipeline(self.width, self.height, products=self.hsv_products)
+        m.submodules.colour = colour = ColourPipeline(self.width, self.height, products=self.products)
         connect(m, _slice(m, "colour", rgb_fork.o1), colour.i)
         m.d.comb += [colour.thresholds.eq(self._active["classes"]), colour.enable.eq(self._active["enable"])]
         m.submodules.rank = rank = RankTransform(self.width, self.height)

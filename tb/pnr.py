@@ -49,15 +49,16 @@ CLASSIC_ABC = {"sensor_1group": "ABC9 exits 1 without a message on it"}
 
 def targets():
     """Name → factory of every core ``make pnr`` knows: those of ``heliovision.hdl.cores``, and
-    ``sensor_ecp5``, the sensor for this device: its correlator's squares and HSV's products in ECP5
-    multiplier blocks with their own registers (``hdl/ecp5_multiplier.py``; the ECP5-85F has 156
-    multipliers and 208 block RAMs, the FX60 128 DSP48s and 232 block RAMs, where the default sensor
-    reads its squares from block-RAM tables). The values are the same; the rest of the RTL is."""
+    ``sensor_ecp5``, the sensor for this device: its correlator's squares and its other products (HSV,
+    the search offset's linear part) in ECP5 multiplier blocks with their own registers
+    (``hdl/ecp5_multiplier.py``; the ECP5-85F has 156 multipliers and 208 block RAMs, the FX60 128
+    DSP48s and 232 block RAMs, where the default sensor reads its squares from block-RAM tables). The
+    values are the same; the rest of the RTL is."""
     from heliovision.hdl.cores import CORES
     from heliovision.hdl.sensor import VisionSensor
 
-    return {**CORES, "sensor_ecp5": lambda: VisionSensor(width=640, height=480, squares="ecp5_dsp",
-                                                             hsv_products="ecp5_dsp"),
+    return {**CORES,
+            "sensor_ecp5": lambda: VisionSensor(width=640, height=480, squares="ecp5_dsp", products="ecp5_dsp"),
             "sensor_1group": lambda: VisionSensor(width=640, height=480, groups=1)}
 
 

@@ -187,10 +187,11 @@ async def _run(dut):
 run_matcher = cocotb.test()(_run)
 
 
-def _sim(sim, size, groups=1, lanes=4, buffer_depth=8192, squares="table", **cfg):
+def _sim(sim, size, groups=1, lanes=4, buffer_depth=8192, squares="table", products="fabric", **cfg):
     params = {"width": size[0], "height": size[1], "groups": groups, "lanes": lanes,
-              "buffer_depth": buffer_depth, "squares": squares}
-    blocks = [MULT18X18D] if "ecp5_dsp" in ([squares] if isinstance(squares, str) else squares) else []
+              "buffer_depth": buffer_depth, "squares": squares, "products": products}
+    kinds = ([squares] if isinstance(squares, str) else squares) + [products]
+    blocks = [MULT18X18D] if "ecp5_dsp" in kinds else []
     runner.run(sim, "matcher_system", "heliovision.hdl.sim.harness:MatcherSystem", params, "tb.test_matcher_rtl",
                env={"size": size, "buffer_depth": buffer_depth, **cfg}, extra_sources=[ZBT_SRAM, *blocks])
 
@@ -212,7 +213,7 @@ THRESHOLD_100K = int(harris.strength_code(100 << 10))
                  [[2, -3, 9830, -6554], [0, 0, -32768, 32767], [-7, 9, 1234, -23456]],
                  marks=pytest.mark.slow_on_icarus)],
     ids=["4-2-8192-multiplier+ecp5_dsp-random-4", "8-2-16-table-bursty-2", "16-2-8192-table-none-1",
-         "16-2-8192-table-random-3-offsets", "16-2-8192-table-random-2-linear"])
+         "16-2-8192-table-random-3-offsets", "16-2-8192-table-random-2-linear-ecp5_dsp"])
 def test_rtl_textured_pairs(sim, lanes, groups, depth, squares, pattern, latency, offsets):
     """Three frames moving by (3, −2): both pairs, every group organisation and every way of
     squaring (a group of multipliers beside one of ECP5 multiplier blocks), back-pressure, each SRAM
@@ -222,9 +223,11 @@ def test_rtl_textured_pairs(sim, lanes, groups, depth, squares, pattern, latency
     6 differ from those without dy, 2 from those without dx, and 1 (the first feature of the
     second pair, buffered before that pair was taken) from the previous pair's offset. With a linear
     part (``linear``: a turn and scale of up to ±1 about the centre, the registers' extremes), each
-    feature's area moves by its own offset."""
+    feature's area moves by its own offset, its four products in ECP5 multiplier blocks
+    (``test_rtl_wide_frame``'s linear case has them in the fabric)."""
     extra = {"offsets": offsets, "frames": 4, "shift": [-6, 8], "min_features": 20} if offsets else {"frames": 3}
-    _sim(sim, SMALL, groups, lanes, depth, squares, max_features=8, pattern=pattern,
+    products = "ecp5_dsp" if offsets and len(offsets[0]) == 4 else "fabric"   # the linear part's blocks
+    _sim(sim, SMALL, groups, lanes, depth, squares, products, max_features=8, pattern=pattern,
          latency=latency, seed=71 + lanes, **extra)
 
 

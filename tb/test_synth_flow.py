@@ -137,7 +137,7 @@ def test_default_pnr_targets_leave_out_the_unroutable_sensor(monkeypatch, capsys
     """The ECP5's sensor squares with multipliers; the default one is run only when named."""
     known = pnr.targets()
     ecp5, default = known["sensor_ecp5"](), known["sensor"]()
-    assert (ecp5.squares, ecp5.hsv_products, default.squares, default.hsv_products) == (
+    assert (ecp5.squares, ecp5.products, default.squares, default.products) == (
         "ecp5_dsp", "ecp5_dsp", "table", "fabric")
     assert known["sensor_1group"]().groups == 1 and "sensor_1group" not in pnr.default_targets()
     classic, plain = (pnr.synth_script(n, "a.v", "a.json", "a.stat") for n in ("sensor_1group", "harris"))

@@ -107,7 +107,8 @@ class MatcherSystem(wiring.Component):
     signals of both are brought out (the store's prefixed ``store_``).
     """
 
-    def __init__(self, width, height, groups=1, lanes=4, buffer_depth=8192, addr_bits=None, squares="table"):
+    def __init__(self, width, height, groups=1, lanes=4, buffer_depth=8192, addr_bits=None, squares="table",
+                 products="fabric"):
         from heliovision.hdl.frame_store import FrameStore
         from heliovision.hdl.matcher import Matcher
         from heliovision.hdl.model.frame_store import slot_geometry
@@ -115,7 +116,7 @@ class MatcherSystem(wiring.Component):
         if addr_bits is None:        # just big enough for the 8 slots: a smaller model simulates faster
             addr_bits = slot_geometry(width, height, 8, ADDR_BITS)[1] + 3
         self.store = FrameStore(width, height, 8, addr_bits)
-        self.matcher = Matcher(width, height, groups, lanes, buffer_depth, addr_bits, squares)
+        self.matcher = Matcher(width, height, groups, lanes, buffer_depth, addr_bits, squares, products)
         self.addr_bits = addr_bits
         members = {"i": self.store.signature.members["i"], "latency": In(3)}
         members.update({f"store_{n}": Out(32) for n in ("stored", "skipped", "frame_errors")})
