@@ -396,18 +396,19 @@ def _since_clear(m, name, raw, clear):
 
 
 def _to_bank(m, bank, name, fifo):
-    """``fifo``'s words to the register bank's ``<name>_data`` through two register slices
-    (``<name>_out`` beside the FIFO, ``<name>_head`` beside the bank), so that the FIFO's block-RAM
-    output, slow by itself, reaches a register before it crosses the chip, and no word meets the
-    bank's read multiplexer from the RAM in one cycle (timing); returns the words held in the FIFO
-    and both slices, which ``<name>_level`` reads, registered (the sum of the levels in front of the
-    read multiplexer was the 1-group sensor's slowest path)."""
-    m.submodules[f"{name}_out"] = out = SkidBuffer(fifo.width)
+    """``fifo``'s words to the register bank's ``<name>_data`` through a register fed by the FIFO's
+    block RAM alone (``<name>_out``: no logic between them, so it can sit beside the RAM, whose
+    output is slow) and a register slice beside the bank (``<name>_head``), so that no word crosses
+    the chip or meets the bank's read multiplexer from the RAM in one cycle (timing); returns the
+    words held in the FIFO and both, which ``<name>_level`` reads, registered (the sum of the
+    levels in front of the read multiplexer was the 1-group sensor's slowest path)."""
     m.submodules[f"{name}_head"] = head = SkidBuffer(fifo.width)
-    connect(m, fifo.r_stream, out.i)
-    connect(m, out.o, head.i)
+    out, out_valid = Signal(fifo.width, name=f"{name}_out"), Signal(name=f"{name}_out_valid")
+    m.d.comb += [fifo.r_en.eq(~out_valid | head.i.ready), head.i.valid.eq(out_valid), head.i.payload.eq(out)]
+    with m.If(fifo.r_en):
+        m.d.sync += [out.eq(fifo.r_data), out_valid.eq(fifo.r_rdy)]
     level = Signal(32, name=f"{name}_level")
-    m.d.sync += level.eq(fifo.level + out.held + head.held)
+    m.d.sync += level.eq(fifo.level + out_valid + head.held)
     m.d.comb += [getattr(bank, f"{name}_level").eq(level),
                  getattr(bank, f"{name}_data").eq(head.o.payload),
                  getattr(bank, f"{name}_data_valid").eq(head.o.valid),

@@ -64,11 +64,15 @@ class ImageTap(wiring.Component):
         in_frame, dropping = Signal(), Signal()
         select = Mux(self.select <= len(SOURCES), self.select, 0)         # unknown codes are off
         current = Mux(in_frame, active, select)
+        # The transfers are registered on entry: each source's valid and ready come from far across
+        # the sensor, and with this choice and the line count behind them were its slowest path.
+        sources = Signal.like(self.sources, name="observed")
+        m.d.sync += sources.eq(self.sources)
         chosen = Signal(Observed())
         with m.Switch(current):
             for k in range(len(SOURCES)):
                 with m.Case(k + 1):
-                    m.d.comb += chosen.eq(self.sources[k])
+                    m.d.comb += chosen.eq(sources[k])
             with m.Default():                           # off
                 m.d.comb += chosen.eq(0)
         starts = chosen.valid & chosen.pixel.sof
