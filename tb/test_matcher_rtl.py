@@ -244,12 +244,15 @@ def test_rtl_features_at_borders_and_corners(sim):
     _sim(sim, SMALL, 2, 8, 16, frames=2, kind="noise", random_features=9, pattern="random", seed=81)
 
 
-def test_rtl_matches_at_the_corners_of_their_search_areas(sim):
-    """Unmoved textured frames, features whose matches lie at the corners of their (clamped) search
-    areas, u = 0 or 56 and v = 0 or 24 in a 70 × 40 frame: the neighbours beyond are outside
-    (``SSD_NONE``), those inside are read from the surface's first and last words and rows."""
-    _sim(sim, SMALL, 2, 8, 16, frames=2, shift=[0, 0], features=[[4, 4], [64, 4], [4, 36], [64, 36], [33, 20]],
-         pattern="random", seed=88)
+@pytest.mark.parametrize("kind", ["texture", "noise"])
+def test_rtl_matches_at_the_corners_of_their_search_areas(sim, kind):
+    """Unmoved frames, features whose matches lie at the corners of their (clamped) search areas,
+    u = 0 or 56 and v = 0 or 24 in a 70 × 40 frame: the neighbours beyond are outside
+    (``SSD_NONE``), those inside are read from the surface's first and last words and rows. A
+    minimum in the last word is found as pass 1 drains, and pass 2 must start from it: on noise the
+    best before it lies anywhere, so starting pass 2 a cycle early gives another ``second``."""
+    _sim(sim, SMALL, 2, 8, 16, frames=2, kind=kind, shift=[0, 0],
+         features=[[4, 4], [64, 4], [4, 36], [64, 36], [33, 20]], pattern="random", seed=88)
 
 
 @pytest.mark.slow_on_icarus
