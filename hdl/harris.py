@@ -358,9 +358,11 @@ class Harris(wiring.Component):
         m = Module()
         W, H = self.width, self.height
         m.submodules.grad_window = gw = WindowGenerator(3, 8, W, H)
+        m.submodules.products_in = prod_in = SkidBuffer(gw.o.payload.shape())
         m.submodules.products = prod = HarrisProducts(W, H)
-        # The stall runs back from the FIFO through every stage's ready: slices before the two last
-        # windows cut that chain in three (timing; one cycle of latency each).
+        # The stall runs back from the FIFO through every stage's ready: slices before the products
+        # and the two last windows cut that chain in four (timing; one cycle of latency each). In
+        # the whole sensor the products' ready reached the first window's line buffer across the chip.
         m.submodules.sum_in = sum_in = SkidBuffer(prod.o.payload.shape())
         m.submodules.sum_window = sw = WindowGenerator(3, ProductLayout(), W, H)
         m.submodules.strength = resp = HarrisResponse(W, H)
@@ -368,7 +370,8 @@ class Harris(wiring.Component):
         m.submodules.nms_window = nw = WindowGenerator(3, spec.STRENGTH_BITS, W, H)
         m.submodules.suppress = sup = HarrisSuppress(W, H, self.nms, self.fifo_depth, self.histogram)
         wiring.connect(m, wiring.flipped(self.i), gw.i)
-        connect(m, gw.o, prod.i)
+        connect(m, gw.o, prod_in.i)
+        connect(m, prod_in.o, prod.i)
         connect(m, prod.o, sum_in.i)
         connect(m, sum_in.o, sw.i)
         connect(m, sw.o, resp.i)
