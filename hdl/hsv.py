@@ -86,12 +86,12 @@ def rgb_to_hsv(m, i, o, products="fabric"):
     # Stage 3: the ROM data registered.
     s3 = p.stage(d=s2.d, hn=s2.hn, v=s2.v, sat=sat_rd.data, hue=hue_rd.data, sof=s2.sof, eol=s2.eol)
 
-    half = 1 << (SHIFT - 1)
     if products == "ecp5_dsp":
         s, h, s5 = _products_in_ecp5_blocks(m, p, s3)
     else:
         # Stage 4: the two products (one DSP multiply each); stage 5: round to nearest, ties up (the
         # arithmetic shift floors).
+        half = 1 << (SHIFT - 1)
         s4 = p.stage(sp=s3.d * s3.sat, hp=s3.hn * s3.hue, v=s3.v, sof=s3.sof, eol=s3.eol)
         s5 = p.stage(s=(s4.sp + half) >> SHIFT, h=(s4.hp + half) >> SHIFT, v=s4.v, sof=s4.sof, eol=s4.eol)
         s, h = s5.s, s5.h

@@ -207,7 +207,7 @@ class Matcher(wiring.Component):
                 sy.eq(Mux(my < lo_y, 0, Mux(my > hi_y, H - SH, my - lo_y))[:9]),
             ]
         # A head loaded before its pair was taken has its corner from the previous pair's offset:
-        # taking a pair sends it through the head stage again (three cycles per pair, none per feature).
+        # taking a pair sends it through the head stage again (four cycles per pair, none per feature).
         with m.If(taking & busy):
             m.d.sync += [loaded.eq(1), turned.eq(0), multiplied.eq(0), moved.eq(0), head_valid.eq(0)]
         empty = ~busy & ~fetched & ~fifo.r_rdy
