@@ -275,9 +275,14 @@ class Matcher(wiring.Component):
         grps = self._groups
         free = _select(nxt, [grp.free for grp in grps])           # of group `nxt`
         loading = _select(nxt, [grp.loading for grp in grps])
+        # The SRAM's words reach the groups through a register, with the choice of group: from `nxt`
+        # through each group's word decision into its template memory's write was the whole ECP5
+        # sensor's slowest path. A group's `loading` then falls a cycle later, and `nxt` moves after it.
+        word, word_for = Signal(32, name="group_word"), Signal(G, name="group_word_for")
+        m.d.sync += [word.eq(self.mem.resp.payload),
+                     word_for.eq(Cat(*(self.mem.resp.valid & (nxt == j) for j in range(G))))]
         for j, grp in enumerate(grps):
-            m.d.comb += [grp.job.eq(job), grp.word.eq(self.mem.resp.payload),
-                         grp.word_valid.eq(self.mem.resp.valid & (nxt == j))]
+            m.d.comb += [grp.job.eq(job), grp.word.eq(word), grp.word_valid.eq(word_for[j])]
         m.d.comb += self.mem.resp.ready.eq(1)
 
         # Request addresses: 8 template rows of 3 words, then 32 search rows of 16 words.
