@@ -13,6 +13,7 @@ from amaranth.lib.memory import Memory
 from amaranth.lib.wiring import In, Out, connect
 
 from heliovision.hdl.banked_fifo import BankedFIFO
+from heliovision.hdl.ecp5_multiplier import PRODUCTS, ECP5Multiplier
 from heliovision.hdl.limits import MAX_HEIGHT, MAX_WIDTH
 from heliovision.hdl.model import harris as spec
 from heliovision.hdl.pipeline import Pipeline, registered, registered_below
@@ -80,9 +81,14 @@ class HarrisProducts(wiring.Component):
 
 
 class HarrisResponse(wiring.Component):
-    """Harris strength of each pixel from the 3×3 sums of its neighbours' products."""
+    """Harris strength of each pixel from the 3×3 sums of its neighbours' products.
 
-    def __init__(self, width, height):
+    With ``products="ecp5_dsp"`` its three products are ECP5 multiplier blocks whose input and output
+    registers are the stages on either side of them (``hdl/ecp5_multiplier.py``): the same values and
+    latency, no route to or from a block in the cycle of its multiplication."""
+
+    def __init__(self, width, height, products="fabric"):
+        self.products = products
         super().__init__({
             "i": In(stream.Signature(WindowLayout(ProductLayout(), 3, width, height))),
             "o": Out(pixel_stream(spec.STRENGTH_BITS)),
@@ -104,16 +110,34 @@ class HarrisResponse(wiring.Component):
         s2 = p.stage(**{f"s{k}": sum(getattr(s1, f"{k}{r}") for r in range(3)) >> spec.SUM_SHIFT
                         for k in ("xx", "yy", "xy")},
                      defined=s1.defined, sof=s1.sof, eol=s1.eol)
-        s3 = p.stage(a=s2.sxx * s2.syy, b=s2.sxy * s2.sxy, trace=s2.sxx + s2.syy,
-                     defined=s2.defined, sof=s2.sof, eol=s2.eol)
-        s4 = p.stage(det=_signed(s3.a) - _signed(s3.b), t2=s3.trace * s3.trace,
-                     defined=s3.defined, sof=s3.sof, eol=s3.eol)
+        if self.products == "ecp5_dsp":
+            # Each block's input registers load what stage 2 (and 3) registers, its output register
+            # is stage 3's (and 4's) product.
+            sums = {k: sum(getattr(s1, f"{k}{r}") for r in range(3)) >> spec.SUM_SHIFT for k in ("xx", "yy", "xy")}
+            a, b = (self._block(m, f"{n}_product", x, y, p.en)
+                    for n, x, y in (("a", sums["xx"], sums["yy"]), ("b", sums["xy"], sums["xy"])))
+            s3 = p.stage(defined=s2.defined, sof=s2.sof, eol=s2.eol)
+            t2 = self._block(m, "t2_product", s2.sxx + s2.syy, s2.sxx + s2.syy, p.en)
+            s4 = p.stage(det=_signed(a) - _signed(b), defined=s3.defined, sof=s3.sof, eol=s3.eol)
+        else:
+            s3 = p.stage(a=s2.sxx * s2.syy, b=s2.sxy * s2.sxy, trace=s2.sxx + s2.syy,
+                         defined=s2.defined, sof=s2.sof, eol=s2.eol)
+            s4 = p.stage(det=_signed(s3.a) - _signed(s3.b), t2=s3.trace * s3.trace,
+                         defined=s3.defined, sof=s3.sof, eol=s3.eol)
+            t2 = s4.t2
         r = Signal(signed(32))
-        m.d.comb += r.eq(s4.det - _signed(s4.t2 >> spec.K_SHIFT))
+        m.d.comb += r.eq(s4.det - _signed(t2 >> spec.K_SHIFT))
         # The code's leading-one search and shift get a stage of their own, after the subtraction.
         s5 = p.stage(r=r, defined=s4.defined, sof=s4.sof, eol=s4.eol)
         p.output(data=Mux(s5.defined, strength_code(m, s5.r), 0), sof=s5.sof, eol=s5.eol)
         return m
+
+    @staticmethod
+    def _block(m, name, x, y, en):
+        """``x · y`` through an ECP5 multiplier block, both registers enabled with the pipeline."""
+        m.submodules[name] = block = ECP5Multiplier(pipeline=False)
+        m.d.comb += [block.a.eq(x), block.b.eq(y), block.en.eq(Cat(en, en))]
+        return block.p
 
 
 def strength_code(m, r):
@@ -308,6 +332,10 @@ class Harris(wiring.Component):
         The candidate histogram (default; ``hist_bin``/``hist``, ``docs/harris.md``): two 16 × 20-bit
         LUT memories of counts, an incrementer and two 16 × 28-bit LUT memories of published counts
         and frame numbers. False leaves it out (and the ports).
+    products : str
+        ``"fabric"`` (``*``: DSP48s on the Virtex-4) or ``"ecp5_dsp"``: the response's three products
+        in ECP5 multiplier blocks with their registers inside (:class:`HarrisResponse`). Same values
+        and latency.
 
     Attributes
     ----------
@@ -335,8 +363,11 @@ class Harris(wiring.Component):
         event in ``clear``'s cycle is not counted). The histogram's frame numbers go on.
     """
 
-    def __init__(self, width=640, height=480, nms=True, fifo_depth=4096, histogram=True):
+    def __init__(self, width=640, height=480, nms=True, fifo_depth=4096, histogram=True, products="fabric"):
         check_geometry(width, height, min_size=2 * spec.BORDER + 1)
+        if products not in PRODUCTS:
+            raise ValueError(f"products must be one of {', '.join(PRODUCTS)}, not {products!r}")
+        self.products = products
         if fifo_depth < 4:
             raise ValueError(f"fifo_depth {fifo_depth}: at least 4 (the end-of-frame record's entry and "
                              "the two its wait is decided early by)")
@@ -365,7 +396,7 @@ class Harris(wiring.Component):
         # the whole sensor the products' ready reached the first window's line buffer across the chip.
         m.submodules.sum_in = sum_in = SkidBuffer(prod.o.payload.shape())
         m.submodules.sum_window = sw = WindowGenerator(3, ProductLayout(), W, H)
-        m.submodules.strength = resp = HarrisResponse(W, H)
+        m.submodules.strength = resp = HarrisResponse(W, H, self.products)
         m.submodules.nms_in = nms_in = SkidBuffer(resp.o.payload.shape())
         m.submodules.nms_window = nw = WindowGenerator(3, spec.STRENGTH_BITS, W, H)
         m.submodules.suppress = sup = HarrisSuppress(W, H, self.nms, self.fifo_depth, self.histogram)

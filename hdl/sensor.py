@@ -71,8 +71,8 @@ class VisionSensor(wiring.Component):
         Harris's candidate histogram (default), read in ``HARRIS_HIST_0..30`` (``docs/harris.md``);
         False leaves it out of the detector, and those registers read 0.
     products : str
-        How HSV's two products and the dispatcher's four (the search offset's linear part) are
-        formed: ``"fabric"`` (a DSP48 each on the Virtex-4) or ``"ecp5_dsp"`` (ECP5 multiplier
+        How HSV's two products, Harris's three and the dispatcher's four (the search offset's linear
+        part) are formed: ``"fabric"`` (a DSP48 each on the Virtex-4) or ``"ecp5_dsp"`` (ECP5 multiplier
         blocks with their registers inside, for the ECP5 flow; ``hdl/ecp5_multiplier.py``). Same
         values and cycles.
 
@@ -213,7 +213,8 @@ class VisionSensor(wiring.Component):
         connect(m, _slice(m, "gray", rgb_fork.o0), gray.i)
         m.submodules.gray_fork = gray_fork = Broadcast(PixelLayout(8), 3)
         connect(m, gray.o, gray_fork.i)
-        m.submodules.harris = harris = Harris(self.width, self.height, histogram=self.histogram)
+        m.submodules.harris = harris = Harris(self.width, self.height, histogram=self.histogram,
+                                              products=self.products)
         connect(m, _slice(m, "harris", gray_fork.o0), harris.i)
         m.d.comb += [harris.response.ready.eq(1), harris.threshold.eq(self._active["threshold"])]
         if self.histogram:               # read from Harris's memory: a frame's value, never cleared

@@ -15,7 +15,7 @@ from hypothesis.extra.numpy import arrays
 
 from heliovision.hdl.model import harris as model
 from heliovision.hdl.model.pixel import split_frames
-from heliovision.hdl.sim import capture
+from heliovision.hdl.sim import MULT18X18D, capture
 from tb import images, runner
 from tb.faults import transfers
 from tb.scoreboard import compare_frames, compare_records, compare_values
@@ -403,16 +403,19 @@ run_harris = cocotb.test()(_run)
 
 
 def _sim(sim, size, nms=True, fifo_depth=4096, threshold=model.DEFAULT_THRESHOLD, histogram=True, spec=None,
-         **cfg):
+         products=None, **cfg):
     params = {"width": size[0], "height": size[1], "nms": nms, "fifo_depth": fifo_depth, "histogram": histogram}
+    if products:
+        params["products"] = products
     runner.run(sim, "harris", spec or "heliovision.hdl.harris:Harris", params, "tb.test_harris",
                env={"size": size, "nms": nms, "threshold": threshold, "histogram": histogram, "fifo_depth": fifo_depth,
-                    **cfg})
+                    **cfg}, extra_sources=[MULT18X18D] if products == "ecp5_dsp" else [])
 
 
-@pytest.mark.parametrize("pattern", ["none", "random", "bursty"])
-def test_rtl_all_kinds(sim, pattern):
-    _sim(sim, [40, 24], kinds=KINDS, pattern=pattern, seed=21)
+@pytest.mark.parametrize("pattern,products", [("none", None), ("random", None), ("bursty", "ecp5_dsp")])
+def test_rtl_all_kinds(sim, pattern, products):
+    """Every image kind; the bursty run with the response's products in ECP5 multiplier blocks."""
+    _sim(sim, [40, 24], kinds=KINDS, pattern=pattern, seed=21, products=products)
 
 
 def test_rtl_threshold_and_paper_mode(sim):

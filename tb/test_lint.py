@@ -43,15 +43,16 @@ def test_lint_fails_an_ignored_input(tmp_path):
     assert len(problems) == 1 and "UNUSEDSIGNAL" in problems[0] and "'b'" in problems[0]
 
 
-@pytest.mark.parametrize("core", ["matcher", "hsv"])
+@pytest.mark.parametrize("core", ["matcher", "hsv", "harris"])
 def test_lint_passes_a_core_with_ecp5_multiplier_blocks(tmp_path, core):
     """An instantiated MULT18X18D is linted against its model (``hdl/sim/mult18x18d.v``): the
-    correlator's squares and linear part, HSV's products."""
+    correlator's squares and linear part, HSV's and Harris's products."""
+    from heliovision.hdl.harris import Harris
     from heliovision.hdl.hsv import RGBToHSV
     from heliovision.hdl.matcher import Matcher
 
-    design = (Matcher(squares="ecp5_dsp", products="ecp5_dsp") if core == "matcher"
-              else RGBToHSV(products="ecp5_dsp"))
+    design = {"matcher": lambda: Matcher(squares="ecp5_dsp", products="ecp5_dsp"),
+              "hsv": lambda: RGBToHSV(products="ecp5_dsp"), "harris": lambda: Harris(products="ecp5_dsp")}[core]()
     path = tmp_path / f"{core}_ecp5.v"
     path.write_text(to_verilog(design, f"{core}_ecp5"))
     sim = simulators.verilator()
