@@ -9,13 +9,27 @@ fabric has a cycle of its own. It is for the ECP5 flow (``make pnr``); simulatio
 ``MULT18X18D`` from ``heliovision.hdl.sim.MULT18X18D`` (a model of the subset used here).
 """
 
-from amaranth import ClockSignal, Instance, Module, ResetSignal, Signal, signed
+from amaranth import Cat, ClockSignal, Instance, Module, ResetSignal, Signal, signed
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
-#: Ways a core forms its products (``products=…`` of HSV and the dispatcher): ``*`` in the fabric
-#: (a DSP48 each on the Virtex-4), or :class:`ECP5Multiplier` blocks for the ECP5 flow.
+#: Ways a core forms its products (``products=…`` of HSV, Harris and the dispatcher): ``*`` in the
+#: fabric (a DSP48 each on the Virtex-4), or :class:`ECP5Multiplier` blocks for the ECP5 flow.
 PRODUCTS = ("fabric", "ecp5_dsp")
+
+
+def check_products(products):
+    """Raise ``ValueError`` unless ``products`` is one of :data:`PRODUCTS`."""
+    if products not in PRODUCTS:
+        raise ValueError(f"products must be one of {', '.join(PRODUCTS)}, not {products!r}")
+
+
+def ecp5_product(m, name, a, b, first, second):
+    """``a · b`` through an :class:`ECP5Multiplier` (no pipeline register) added to ``m`` as ``name``:
+    the operands load where ``first`` is high, the product where ``second`` is; returns the product."""
+    m.submodules[name] = block = ECP5Multiplier(pipeline=False)
+    m.d.comb += [block.a.eq(a), block.b.eq(b), block.en.eq(Cat(first, second))]
+    return block.p
 
 
 class ECP5Multiplier(wiring.Component):

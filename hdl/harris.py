@@ -13,7 +13,7 @@ from amaranth.lib.memory import Memory
 from amaranth.lib.wiring import In, Out, connect
 
 from heliovision.hdl.banked_fifo import BankedFIFO
-from heliovision.hdl.ecp5_multiplier import PRODUCTS, ECP5Multiplier
+from heliovision.hdl.ecp5_multiplier import check_products, ecp5_product
 from heliovision.hdl.limits import MAX_HEIGHT, MAX_WIDTH
 from heliovision.hdl.model import harris as spec
 from heliovision.hdl.pipeline import Pipeline, registered, registered_below
@@ -114,10 +114,10 @@ class HarrisResponse(wiring.Component):
             # Each block's input registers load what stage 2 (and 3) registers, its output register
             # is stage 3's (and 4's) product.
             sums = {k: sum(getattr(s1, f"{k}{r}") for r in range(3)) >> spec.SUM_SHIFT for k in ("xx", "yy", "xy")}
-            a, b = (self._block(m, f"{n}_product", x, y, p.en)
+            a, b = (ecp5_product(m, f"{n}_product", x, y, p.en, p.en)
                     for n, x, y in (("a", sums["xx"], sums["yy"]), ("b", sums["xy"], sums["xy"])))
             s3 = p.stage(defined=s2.defined, sof=s2.sof, eol=s2.eol)
-            t2 = self._block(m, "t2_product", s2.sxx + s2.syy, s2.sxx + s2.syy, p.en)
+            t2 = ecp5_product(m, "t2_product", s2.sxx + s2.syy, s2.sxx + s2.syy, p.en, p.en)
             s4 = p.stage(det=_signed(a) - _signed(b), defined=s3.defined, sof=s3.sof, eol=s3.eol)
         else:
             s3 = p.stage(a=s2.sxx * s2.syy, b=s2.sxy * s2.sxy, trace=s2.sxx + s2.syy,
@@ -131,13 +131,6 @@ class HarrisResponse(wiring.Component):
         s5 = p.stage(r=r, defined=s4.defined, sof=s4.sof, eol=s4.eol)
         p.output(data=Mux(s5.defined, strength_code(m, s5.r), 0), sof=s5.sof, eol=s5.eol)
         return m
-
-    @staticmethod
-    def _block(m, name, x, y, en):
-        """``x · y`` through an ECP5 multiplier block, both registers enabled with the pipeline."""
-        m.submodules[name] = block = ECP5Multiplier(pipeline=False)
-        m.d.comb += [block.a.eq(x), block.b.eq(y), block.en.eq(Cat(en, en))]
-        return block.p
 
 
 def strength_code(m, r):
@@ -365,8 +358,7 @@ class Harris(wiring.Component):
 
     def __init__(self, width=640, height=480, nms=True, fifo_depth=4096, histogram=True, products="fabric"):
         check_geometry(width, height, min_size=2 * spec.BORDER + 1)
-        if products not in PRODUCTS:
-            raise ValueError(f"products must be one of {', '.join(PRODUCTS)}, not {products!r}")
+        check_products(products)
         self.products = products
         if fifo_depth < 4:
             raise ValueError(f"fifo_depth {fifo_depth}: at least 4 (the end-of-frame record's entry and "

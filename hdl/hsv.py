@@ -5,7 +5,7 @@ from amaranth.lib import data, wiring
 from amaranth.lib.memory import Memory
 from amaranth.lib.wiring import In, Out
 
-from heliovision.hdl.ecp5_multiplier import PRODUCTS, ECP5Multiplier
+from heliovision.hdl.ecp5_multiplier import check_products, ecp5_product
 from heliovision.hdl.model.hsv import HUE_TABLE, SAT_TABLE, SHIFT
 from heliovision.hdl.pipeline import Pipeline
 from heliovision.hdl.pixel import RGBLayout, pixel_stream
@@ -44,8 +44,7 @@ class RGBToHSV(wiring.Component):
     LATENCY = 6
 
     def __init__(self, products="fabric"):
-        if products not in PRODUCTS:
-            raise ValueError(f"products must be one of {', '.join(PRODUCTS)}, not {products!r}")
+        check_products(products)
         self.products = products
         super().__init__({"i": In(pixel_stream(RGBLayout())), "o": Out(pixel_stream(HSVLayout()))})
 
@@ -111,15 +110,13 @@ def _products_in_ecp5_blocks(m, p, s3):
     3-bit second beside it in the fabric. The rounding then shares a cycle with the output register:
     the product leaves its block from a register (timing).
     """
-    blocks, highs = [], {}
+    products, highs = [], {}
     for name, x, table in (("sat", s3.d, s3.sat), ("hue", s3.hn, s3.hue)):
-        m.submodules[f"{name}_product"] = block = ECP5Multiplier(pipeline=False)
-        m.d.comb += [block.a.eq(x), block.b.eq(table[:17]), block.en.eq(Cat(p.en, p.en))]
-        blocks.append(block)
+        products.append(ecp5_product(m, f"{name}_product", x, table[:17], p.en, p.en))
         highs[f"{name}_high"] = (x[:3] * table[17:])[:3]
     s4 = p.stage(**highs, v=s3.v, sof=s3.sof, eol=s3.eol)
     s5 = p.stage(sat_high=s4.sat_high, hue_high=s4.hue_high, v=s4.v, sof=s4.sof, eol=s4.eol)
     half = 1 << (SHIFT - 1)
-    s, h = ((block.p[:20] + (high << 17) + half)[:20] >> SHIFT
-            for block, high in zip(blocks, (s5.sat_high, s5.hue_high)))
+    s, h = ((product[:20] + (high << 17) + half)[:20] >> SHIFT
+            for product, high in zip(products, (s5.sat_high, s5.hue_high)))
     return s, h, s5

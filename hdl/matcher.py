@@ -10,7 +10,7 @@ from amaranth.lib import data, stream, wiring
 from amaranth.lib.wiring import In, Out
 
 from heliovision.hdl.banked_fifo import BankedFIFO
-from heliovision.hdl.ecp5_multiplier import PRODUCTS, ECP5Multiplier
+from heliovision.hdl.ecp5_multiplier import check_products, ecp5_product
 from heliovision.hdl.frame_store import PairLayout
 from heliovision.hdl.harris import FeatureRecord
 from heliovision.hdl.model.frame_store import slot_geometry
@@ -104,8 +104,7 @@ class Matcher(wiring.Component):
         self.width, self.height, self.groups, self.lanes = width, height, groups, lanes
         self.buffer_depth, self.addr_bits = buffer_depth, addr_bits
         self.words_per_row, _ = slot_geometry(width, height, 8, addr_bits)
-        if products not in PRODUCTS:
-            raise ValueError(f"products must be one of {', '.join(PRODUCTS)}, not {products!r}")
+        check_products(products)
         self.products = products
         self.squares = (squares,) * groups if isinstance(squares, str) else tuple(squares)
         if len(self.squares) != groups:
@@ -221,9 +220,7 @@ class Matcher(wiring.Component):
         out = []
         for k, (a, b) in enumerate(pairs):
             if self.products == "ecp5_dsp":
-                m.submodules[f"linear_{k}"] = block = ECP5Multiplier(pipeline=False)
-                m.d.comb += [block.a.eq(a), block.b.eq(b), block.en.eq(Cat(first, second))]
-                out.append(block.p[:len(a) + len(b)].as_signed())
+                out.append(ecp5_product(m, f"linear_{k}", a, b, first, second)[:len(a) + len(b)].as_signed())
                 continue
             ra, rb = Signal.like(a, name=f"linear_a{k}"), Signal.like(b, name=f"linear_b{k}")
             prod = Signal(signed(len(a) + len(b)), name=f"linear_p{k}")
