@@ -380,7 +380,9 @@ class Harris(wiring.Component):
     def elaborate(self, platform):
         m = Module()
         W, H = self.width, self.height
-        m.submodules.grad_window = gw = WindowGenerator(3, 8, W, H)
+        # Its line buffer read ahead (prefetch): in the whole sensor the step decision reached this
+        # window's block RAM enable 54 rows away (timing).
+        m.submodules.grad_window = gw = WindowGenerator(3, 8, W, H, prefetch=True)
         m.submodules.products_in = prod_in = SkidBuffer(gw.o.payload.shape())
         m.submodules.products = prod = HarrisProducts(W, H)
         # The stall runs back from the FIFO through every stage's ready: slices before the products

@@ -1,5 +1,7 @@
 """N×N neighbourhood generator over a pixel stream, with line buffers. Spec: ``docs/window.md``."""
 
+from types import SimpleNamespace
+
 from amaranth import Cat, Module, Mux, Shape, Signal
 from amaranth.lib import data, stream, wiring
 from amaranth.lib.memory import Memory
@@ -46,6 +48,13 @@ class WindowGenerator(wiring.Component):
         Pixel shape (8 for grayscale; wider for gradient products etc.).
     width, height : int
         Frame geometry, at least ``n`` each.
+    prefetch : bool
+        Read the line buffer up to three columns ahead into registers, so that its block RAM's
+        enable and address come from registers and not from the stream handshake (timing: in the
+        whole sensor Harris's first window's RAM was placed far from its step logic). Costs
+        3·(n − 1) pixel registers and needs ``width`` ≥ 4. The windows and their cycles are the same,
+        except that the first pixel after reset, and after a frame that ended early inside a line,
+        waits two cycles for the buffer to refill.
 
     Attributes
     ----------
@@ -64,11 +73,15 @@ class WindowGenerator(wiring.Component):
         ``clear``'s cycle is not counted).
     """
 
-    def __init__(self, n=3, shape=8, width=640, height=480):
+    def __init__(self, n=3, shape=8, width=640, height=480, prefetch=False):
         if n < 3 or n % 2 == 0:
             raise ValueError(f"window size must be odd and at least 3, got {n}")
         check_geometry(width, height, min_size=n)
+        if prefetch and width < 4:
+            raise ValueError(f"prefetch needs a width of at least 4, got {width}: reading three columns "
+                             "ahead would read a column before the line above has written it")
         self.n, self.shape, self.width, self.height = n, shape, width, height
+        self.prefetch = prefetch
         self.latency = window_latency(n, width)
         super().__init__({
             "i": In(pixel_stream(shape)),
@@ -108,20 +121,26 @@ class WindowGenerator(wiring.Component):
         i, o = self.i, self.o
         px = i.payload
         out_free = ~o.valid | o.ready
+        ahead = self._ahead(m, rd, ix) if self.prefetch else None
         consume = k_pixels & ~poison
         ix_end = Signal()                 # ix == W − 1, registered as ix steps (W ≥ 3)
-        f = FramingCheck(m, i, active=consume, at_start=k_start, line_end=ix_end, status=self, stuck=poison)
+        f = FramingCheck(m, i, active=consume & (ahead.have if ahead else 1), at_start=k_start,
+                         line_end=ix_end, status=self, stuck=poison)
         good = f.good
         step = Signal()
         m.d.comb += [
             step.eq(out_free & (good | ~consume)),
             i.ready.eq((good & out_free) | f.drop),
-            # The next pixel's column: the next in the line, or 0 after a line's or a frame's end
-            # and while a frame's first pixel is awaited (so that `col` is never read undefined).
-            rd.addr.eq(Mux(step & good & ~ix_end, ix + 1, 0)), rd.en.eq(Mux(step, good | k_last, k_start)),
             wr.addr.eq(x_last), wr.en.eq(step & have_prev),
             wr.data.eq(Cat(col.as_value()[Shape.cast(self.shape).width:], p_last)),
         ]
+        if ahead:
+            m.d.comb += [ahead.take.eq(step & good), ahead.restart.eq(step & k_last & (ix != 0))]
+        else:
+            # The next pixel's column: the next in the line, or 0 after a line's or a frame's end
+            # and while a frame's first pixel is awaited (so that `col` is never read undefined).
+            m.d.comb += [rd.addr.eq(Mux(step & good & ~ix_end, ix + 1, 0)),
+                         rd.en.eq(Mux(step, good | k_last, k_start))]
         with m.If(f.sof_early | f.eol_bad):
             m.d.sync += poison.eq(1)
         with m.If(good & out_free):
@@ -132,7 +151,8 @@ class WindowGenerator(wiring.Component):
         column = [col[r] for r in range(n - 1)] + [p_last]
         taps = o.payload.taps
         with m.If(step):
-            m.d.sync += [have_prev.eq(good), p_last.eq(px.data), col.eq(rd.data), x_last.eq(ix),
+            m.d.sync += [have_prev.eq(good), p_last.eq(px.data), col.eq(ahead.head if ahead else rd.data),
+                         x_last.eq(ix),
                          k.eq(k + 1), k_start.eq(0),
                          k_pixels.eq(k + 1 < npix), k_out.eq(k + 1 >= L), k_last.eq(k + 1 == steps - 1)]
             for r in range(n):
@@ -160,3 +180,38 @@ class WindowGenerator(wiring.Component):
         with m.If(self.clear):                       # last: it wins over the counts above
             m.d.sync += [self.frames.eq(0), self.frame_errors.eq(0), self.dropped.eq(0)]
         return m
+
+    def _ahead(self, m, rd, ix):
+        """The line buffer read ahead in raster order into three registers (``prefetch``).
+
+        Reads are issued from registers alone (fewer than three columns held or arriving), so the
+        block RAM's enable and address leave registers; each arriving column goes straight from the
+        RAM into a register. The head is the column of ``ix``, the next pixel; ``restart`` (a frame
+        ended early inside a line) empties the registers and starts again at column 0. No read is
+        in flight then: the frame's last L ≥ 6 steps take no pixel, so the three registers are full.
+        """
+        W = self.width
+        entry = data.ArrayLayout(self.shape, self.n - 1)
+        regs = [Signal(entry, name=f"ahead{j}") for j in range(3)]
+        count, rp, wp = Signal(range(4)), Signal(range(3)), Signal(range(3))
+        ra = Signal(range(W))                 # column of the next read
+        flight = Signal()                     # a read issued last cycle: rd.data holds it
+        ahead = SimpleNamespace(have=Signal(), take=Signal(), restart=Signal(),
+                                head=Mux(rp == 0, regs[0], Mux(rp == 1, regs[1], regs[2])))
+        issue = count + flight <= 2
+        nxt = count + flight - ahead.take
+        m.d.comb += [rd.en.eq(issue), rd.addr.eq(ra)]
+        m.d.sync += [flight.eq(issue), count.eq(nxt), ahead.have.eq(nxt != 0)]
+        with m.If(issue):
+            m.d.sync += ra.eq(Mux(ra == W - 1, 0, ra + 1))
+        with m.If(flight):
+            m.d.sync += wp.eq(Mux(wp == 2, 0, wp + 1))
+            for j, r in enumerate(regs):
+                with m.If(wp == j):
+                    m.d.sync += r.eq(rd.data)
+        with m.If(ahead.take):
+            m.d.sync += rp.eq(Mux(rp == 2, 0, rp + 1))
+        with m.If(ahead.restart):
+            m.d.sync += [count.eq(0), ahead.have.eq(0), rp.eq(0), wp.eq(0), ra.eq(0)]
+        return ahead
+

@@ -46,6 +46,7 @@ def run(sim_name, core, factory, params, test_module, env=None, seed=None, extra
     ``heliovision.hdl.sim.board``). Raises ``AssertionError`` when a test fails.
     Returns the wall time of the simulation alone (without conversion and build), in seconds.
     """
+    import cocotb_tools.config
     from cocotb_tools.check_results import get_results
     from cocotb_tools.runner import get_runner
 
@@ -72,8 +73,11 @@ def run(sim_name, core, factory, params, test_module, env=None, seed=None, extra
         sources += map(pathlib.Path, extra_sources)
         # Lint findings are `make lint`'s business, not the simulation build's.
         args = ["-Wno-fatal", "-Wno-lint", *VERILATOR_VISIBILITY] if sim.name == "verilator" else []
+        # A Verilator binary links cocotb's library by its absolute path: another virtual
+        # environment sharing the cache (a second clone) must rebuild, not load a vanished one.
+        libs = pathlib.Path(cocotb_tools.config.libs_dir).resolve()
         digest = hashlib.sha1(b"".join(p.read_bytes() for p in sources)
-                              + str(sim).encode() + " ".join(args).encode()).hexdigest()
+                              + str(sim).encode() + " ".join(args).encode() + str(libs).encode()).hexdigest()
         with cache.locked(build_dir / "build"):
             if not stamp.exists() or stamp.read_text() != digest:
                 if sim.name == "verilator" and waves:

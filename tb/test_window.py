@@ -49,8 +49,8 @@ async def _run(dut):
 run_windows = cocotb.test()(_run)
 
 
-def _sim(sim, n, size, **cfg):
-    params = {"n": n, "width": size[0], "height": size[1]}
+def _sim(sim, n, size, prefetch=False, **cfg):
+    params = {"n": n, "width": size[0], "height": size[1], "prefetch": prefetch}
     runner.run(sim, f"window{n}", "heliovision.hdl.window:WindowGenerator", params, "tb.test_window",
                env={"n": n, "size": size, **cfg})
 
@@ -81,25 +81,33 @@ def test_model_framing_rules():
 
 # --- RTL -----------------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("pattern", ["none", "random", "bursty"])
-def test_rtl_3x3_all_kinds(sim, pattern):
-    _sim(sim, 3, [13, 9], kinds=KINDS, pattern=pattern, seed=3)
+@pytest.mark.parametrize("pattern,prefetch", [("none", False), ("random", False), ("bursty", False),
+                                              ("none", True), ("bursty", True)])
+def test_rtl_3x3_all_kinds(sim, pattern, prefetch):
+    _sim(sim, 3, [13, 9], prefetch, kinds=KINDS, pattern=pattern, seed=3)
 
 
 def test_rtl_5x5_all_kinds(sim):
     _sim(sim, 5, [21, 11], kinds=KINDS, pattern="random", seed=4)
 
 
-@pytest.mark.parametrize("n,size", [(3, [13, 9]), (5, [21, 11])])
-def test_rtl_resynchronises_after_frame_errors(sim, n, size):
+@pytest.mark.parametrize("n,size,prefetch", [(3, [13, 9], False), (5, [21, 11], False), (3, [13, 9], True)])
+def test_rtl_resynchronises_after_frame_errors(sim, n, size, prefetch):
     kinds = ["texture", "noise", "edges", "noise", "texture", "checkerboard", "texture"]
     faults = [None, "short", "bad_eol", "junk", "long", "bad_start", None]
-    _sim(sim, n, size, kinds=kinds, faults=faults, pattern="random", seed=5)
+    _sim(sim, n, size, prefetch, kinds=kinds, faults=faults, pattern="random", seed=5)
 
 
-@pytest.mark.parametrize("n,size", [(3, [3, 3]), (3, [1024, 6]), (5, [5, 512])])
-def test_rtl_smallest_and_largest_geometry(sim, n, size):
-    _sim(sim, n, size, kinds=["noise", "texture"], pattern="light", seed=6)
+@pytest.mark.parametrize("n,size,prefetch", [(3, [3, 3], False), (3, [4, 3], True), (3, [1024, 6], False),
+                                             (5, [5, 512], False)])
+def test_rtl_smallest_and_largest_geometry(sim, n, size, prefetch):
+    _sim(sim, n, size, prefetch, kinds=["noise", "texture"], pattern="light", seed=6)
+
+
+def test_prefetch_needs_four_columns():
+    from heliovision.hdl.window import WindowGenerator
+    with pytest.raises(ValueError, match="at least 4"):
+        WindowGenerator(3, width=3, height=3, prefetch=True)
 
 
 @pytest.mark.parametrize("n", [3, 5])
