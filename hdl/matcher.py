@@ -152,12 +152,12 @@ class Matcher(wiring.Component):
         """The head feature out of the buffer, with its template test and search-area corner.
 
         The head feature is taken out of the buffer into registers (`loaded`), moved by the linear
-        part of its offset in two registered steps (`turned`: the four products; `moved`: their
-        rounded sums added to x and y), and its template test and search-area corner computed in the
-        next cycle (`head_valid`); the buffer is read again only once the head is used: no decision
-        of SCAN feeds the buffer's read logic, and no arithmetic follows the buffer's block-RAM
-        output, in the same cycle: the buffer gives an entry the cycle after it is taken
-        (`fetched`), from registers (timing).
+        part of its offset in registered steps (`turned`: the four products; `multiplied`: their
+        sums; `summed`: those rounded and added to x and y), and its template test and search-area
+        corner computed in the next cycle (`moved`, valid in `head_valid`); the buffer is read again
+        only once the head is used: no decision of SCAN feeds the buffer's read logic, and no
+        arithmetic follows the buffer's block-RAM output, in the same cycle: the buffer gives an
+        entry the cycle after it is taken (`fetched`), from registers (timing).
         """
         W, H, fifo = self.width, self.height, buf.fifo
         # The pair's search offset as clamp bounds, registered when the pair is taken:
@@ -173,12 +173,12 @@ class Matcher(wiring.Component):
                          lo_y.eq(SH // 2 - self.search_dy), hi_y.eq(H - SH // 2 - self.search_dy),
                          p.eq(self.search_p), q.eq(self.search_q)]
 
-        head, loaded, turned, multiplied, moved, head_valid = (Signal(BufferEntry(), name="head"),
-                                                               *(Signal(name=n) for n in ("loaded", "turned",
-                                                                 "multiplied", "moved", "head_valid")))
+        stages = ("loaded", "turned", "multiplied", "summed", "moved", "head_valid")
+        head = Signal(BufferEntry(), name="head")
+        loaded, turned, multiplied, summed, moved, head_valid = (Signal(name=n) for n in stages)
         fetched = Signal()
         fits, sx, sy = Signal(), Signal(10), Signal(9)
-        busy = loaded | turned | multiplied | moved | head_valid
+        busy = loaded | turned | multiplied | summed | moved | head_valid
         m.d.comb += fifo.r_en.eq(~busy & ~fetched)
         m.d.sync += fetched.eq(fifo.r_en & fifo.r_rdy)
         u, v = Signal(signed(11)), Signal(signed(10))            # the head's position from the centre
@@ -194,10 +194,15 @@ class Matcher(wiring.Component):
             m.d.sync += [loaded.eq(0), turned.eq(1)]
         with m.If(turned):
             m.d.sync += [turned.eq(0), multiplied.eq(1)]
+        # The products' sums have a cycle of their own: from a multiplier block placed far away
+        # through the sum and the rounded add to x or y was the whole ECP5 sensor's slowest path.
         half = 1 << (LINEAR_FRAC - 1)
+        lin_x, lin_y = Signal(signed(len(pu) + 1)), Signal(signed(len(qu) + 1))
         with m.If(multiplied):
-            m.d.sync += [multiplied.eq(0), moved.eq(1),
-                         mx.eq(x + ((pu - qv + half) >> LINEAR_FRAC)), my.eq(y + ((qu + pv + half) >> LINEAR_FRAC))]
+            m.d.sync += [multiplied.eq(0), summed.eq(1), lin_x.eq(pu - qv), lin_y.eq(qu + pv)]
+        with m.If(summed):
+            m.d.sync += [summed.eq(0), moved.eq(1),
+                         mx.eq(x + ((lin_x + half) >> LINEAR_FRAC)), my.eq(y + ((lin_y + half) >> LINEAR_FRAC))]
         with m.If(moved):
             m.d.sync += [
                 moved.eq(0), head_valid.eq(1),
@@ -206,9 +211,10 @@ class Matcher(wiring.Component):
                 sy.eq(Mux(my < lo_y, 0, Mux(my > hi_y, H - SH, my - lo_y))[:9]),
             ]
         # A head loaded before its pair was taken has its corner from the previous pair's offset:
-        # taking a pair sends it through the head stage again (four cycles per pair, none per feature).
+        # taking a pair sends it through the head stage again (five cycles per pair, none per feature).
         with m.If(taking & busy):
-            m.d.sync += [loaded.eq(1), turned.eq(0), multiplied.eq(0), moved.eq(0), head_valid.eq(0)]
+            m.d.sync += [loaded.eq(1), turned.eq(0), multiplied.eq(0), summed.eq(0), moved.eq(0),
+                         head_valid.eq(0)]
         empty = ~busy & ~fetched & ~fifo.r_rdy
         return SimpleNamespace(entry=head, valid=head_valid, loaded=loaded, fits=fits, sx=sx, sy=sy, taking=taking,
                                empty=empty)
