@@ -53,8 +53,7 @@ class WindowGenerator(wiring.Component):
         enable and address come from registers and not from the stream handshake (timing: in the
         whole sensor Harris's first window's RAM was placed far from its step logic). Costs
         3·(n − 1) pixel registers and needs ``width`` ≥ 4. The windows and their cycles are the same,
-        except that the first pixel after reset, and after a frame that ended early inside a line,
-        waits two cycles for the buffer to refill.
+        except that the first pixel after reset waits two cycles for the registers to fill.
 
     Attributes
     ----------
@@ -135,7 +134,10 @@ class WindowGenerator(wiring.Component):
             wr.data.eq(Cat(col.as_value()[Shape.cast(self.shape).width:], p_last)),
         ]
         if ahead:
-            m.d.comb += [ahead.take.eq(step & good), ahead.restart.eq(step & k_last & (ix != 0))]
+            # A frame ended early inside a line: the reads ahead restart at column 0 at once, from
+            # registers (not at the frame's last step, whose decision reached their resets: timing),
+            # and are full again by the end of the frame's L steps without input.
+            m.d.comb += [ahead.take.eq(step & good), ahead.restart.eq(poison & (ix != 0))]
         else:
             # The next pixel's column: the next in the line, or 0 after a line's or a frame's end
             # and while a frame's first pixel is awaited (so that `col` is never read undefined).
@@ -177,6 +179,9 @@ class WindowGenerator(wiring.Component):
                              self.frames.eq(self.frames + 1)]
         with m.Elif(o.ready):
             m.d.sync += o.valid.eq(0)
+        if ahead:
+            with m.If(ahead.restart):
+                m.d.sync += [ix.eq(0), ix_end.eq(0)]
         with m.If(self.clear):                       # last: it wins over the counts above
             m.d.sync += [self.frames.eq(0), self.frame_errors.eq(0), self.dropped.eq(0)]
         return m
@@ -188,15 +193,18 @@ class WindowGenerator(wiring.Component):
         block RAM's enable and address leave registers; each arriving column goes straight from the
         RAM into a register. The head is the column of ``ix``, the next pixel; ``restart`` (a frame
         ended early inside a line) empties the registers and starts again at column 0. No read is
-        in flight then: the frame's last L ≥ 6 steps take no pixel, so the three registers are full.
+        in flight then: the error was seen on a pixel whose column was held, and no pixel was taken
+        in that cycle, so three columns were held or arriving after it and no read was issued.
         """
         W = self.width
         entry = data.ArrayLayout(self.shape, self.n - 1)
         regs = [Signal(entry, name=f"ahead{j}") for j in range(3)]
-        count, rp, wp = Signal(range(4)), Signal(range(3)), Signal(range(3))
-        ra = Signal(range(W))                 # column of the next read
-        flight = Signal()                     # a read issued last cycle: rd.data holds it
-        ahead = SimpleNamespace(have=Signal(), take=Signal(), restart=Signal(),
+        count = Signal(range(4), name="ahead_count")
+        rp, wp = Signal(range(3), name="ahead_rp"), Signal(range(3), name="ahead_wp")
+        ra = Signal(range(W), name="ahead_addr")                # column of the next read
+        flight = Signal(name="ahead_flight")                    # a read issued last cycle: rd.data holds it
+        ahead = SimpleNamespace(have=Signal(name="ahead_have"), take=Signal(name="ahead_take"),
+                                restart=Signal(name="ahead_restart"),
                                 head=Mux(rp == 0, regs[0], Mux(rp == 1, regs[1], regs[2])))
         issue = count + flight <= 2
         nxt = count + flight - ahead.take
