@@ -54,9 +54,14 @@ def _signed(v):
 
 
 class HarrisProducts(wiring.Component):
-    """Gradients (Eqs. 1, 2) of each 3×3 window, reduced, squared and multiplied."""
+    """Gradients (Eqs. 1, 2) of each 3×3 window, reduced, squared and multiplied.
 
-    def __init__(self, width, height):
+    With ``products="ecp5_dsp"`` its three products are ECP5 multiplier blocks whose input registers
+    are stage 1's gradients and whose output registers are stage 2's products, as in
+    :class:`HarrisResponse`."""
+
+    def __init__(self, width, height, products="fabric"):
+        self.products = products
         super().__init__({
             "i": In(stream.Signature(WindowLayout(8, 3, width, height))),
             "o": Out(pixel_stream(ProductLayout())),
@@ -67,15 +72,25 @@ class HarrisProducts(wiring.Component):
         p = Pipeline(m, self.i, self.o)
         w = self.i.payload
         t = [[_signed(w.taps[r][c]) for c in range(3)] for r in range(3)]
-        s1 = p.stage(gv=sum(t[r][2] - t[r][0] for r in range(3)),
-                     gh=sum(t[0][c] - t[2][c] for c in range(3)),
-                     valid=w.inside, sof=w.sof, eol=w.eol)
-        gv, gh = s1.gv >> spec.GRAD_SHIFT, s1.gh >> spec.GRAD_SHIFT
-        s2 = p.stage(xx=gv * gv, yy=gh * gh, xy=gv * gh, valid=s1.valid, sof=s1.sof, eol=s1.eol)
+        gv_sum, gh_sum = sum(t[r][2] - t[r][0] for r in range(3)), sum(t[0][c] - t[2][c] for c in range(3))
+        if self.products == "ecp5_dsp":
+            # The blocks' input registers load what stage 1 would (the reduced gradients), their
+            # output registers are stage 2's products: in the whole ECP5 sensor a block placed 42
+            # columns from stage 1 and 2's registers was the slowest path.
+            gv, gh = gv_sum >> spec.GRAD_SHIFT, gh_sum >> spec.GRAD_SHIFT
+            xx, yy, xy = (ecp5_product(m, f"{n}_product", a, b, p.en, p.en)
+                          for n, a, b in (("xx", gv, gv), ("yy", gh, gh), ("xy", gv, gh)))
+            s1 = p.stage(valid=w.inside, sof=w.sof, eol=w.eol)
+            s2 = p.stage(valid=s1.valid, sof=s1.sof, eol=s1.eol)
+        else:
+            s1 = p.stage(gv=gv_sum, gh=gh_sum, valid=w.inside, sof=w.sof, eol=w.eol)
+            gv, gh = s1.gv >> spec.GRAD_SHIFT, s1.gh >> spec.GRAD_SHIFT
+            s2 = p.stage(xx=gv * gv, yy=gh * gh, xy=gv * gh, valid=s1.valid, sof=s1.sof, eol=s1.eol)
+            xx, yy, xy = s2.xx, s2.yy, s2.xy
         keep = s2.valid.replicate(16)
-        p.output(data=Cat((s2.xx >> spec.PROD_SHIFT)[:12] & keep[:12],
-                          (s2.yy >> spec.PROD_SHIFT)[:12] & keep[:12],
-                          (s2.xy >> spec.PROD_SHIFT)[:13] & keep[:13], s2.valid),
+        p.output(data=Cat((xx >> spec.PROD_SHIFT)[:12] & keep[:12],
+                          (yy >> spec.PROD_SHIFT)[:12] & keep[:12],
+                          (xy >> spec.PROD_SHIFT)[:13] & keep[:13], s2.valid),
                  sof=s2.sof, eol=s2.eol)
         return m
 
@@ -326,9 +341,9 @@ class Harris(wiring.Component):
         LUT memories of counts, an incrementer and two 16 × 28-bit LUT memories of published counts
         and frame numbers. False leaves it out (and the ports).
     products : str
-        ``"fabric"`` (``*``: DSP48s on the Virtex-4) or ``"ecp5_dsp"``: the response's three products
-        in ECP5 multiplier blocks with their registers inside (:class:`HarrisResponse`). Same values
-        and latency.
+        ``"fabric"`` (``*``: DSP48s on the Virtex-4) or ``"ecp5_dsp"``: the gradients' three products
+        and the response's three in ECP5 multiplier blocks with their registers inside
+        (:class:`HarrisProducts`, :class:`HarrisResponse`). Same values and latency.
 
     Attributes
     ----------
@@ -384,7 +399,7 @@ class Harris(wiring.Component):
         # window's block RAM enable 54 rows away (timing).
         m.submodules.grad_window = gw = WindowGenerator(3, 8, W, H, prefetch=True)
         m.submodules.products_in = prod_in = SkidBuffer(gw.o.payload.shape())
-        m.submodules.products = prod = HarrisProducts(W, H)
+        m.submodules.products = prod = HarrisProducts(W, H, self.products)
         # The stall runs back from the FIFO through every stage's ready: slices before the products
         # and the two last windows cut that chain in four (timing; one cycle of latency each). In
         # the whole sensor the products' ready reached the first window's line buffer across the chip.
