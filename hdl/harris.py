@@ -395,8 +395,9 @@ class Harris(wiring.Component):
     def elaborate(self, platform):
         m = Module()
         W, H = self.width, self.height
-        # Its line buffer read ahead (prefetch): in the whole sensor the step decision reached this
-        # window's block RAM enable 54 rows away (timing).
+        # The windows' line buffers read ahead (prefetch): in the whole sensor the step decision
+        # reached the first window's block RAM enable 54 rows away, and the last one's address 49
+        # (timing).
         m.submodules.grad_window = gw = WindowGenerator(3, 8, W, H, prefetch=True)
         m.submodules.products_in = prod_in = SkidBuffer(gw.o.payload.shape())
         m.submodules.products = prod = HarrisProducts(W, H, self.products)
@@ -404,10 +405,10 @@ class Harris(wiring.Component):
         # and the two last windows cut that chain in four (timing; one cycle of latency each). In
         # the whole sensor the products' ready reached the first window's line buffer across the chip.
         m.submodules.sum_in = sum_in = SkidBuffer(prod.o.payload.shape())
-        m.submodules.sum_window = sw = WindowGenerator(3, ProductLayout(), W, H)
+        m.submodules.sum_window = sw = WindowGenerator(3, ProductLayout(), W, H, prefetch=True)
         m.submodules.strength = resp = HarrisResponse(W, H, self.products)
         m.submodules.nms_in = nms_in = SkidBuffer(resp.o.payload.shape())
-        m.submodules.nms_window = nw = WindowGenerator(3, spec.STRENGTH_BITS, W, H)
+        m.submodules.nms_window = nw = WindowGenerator(3, spec.STRENGTH_BITS, W, H, prefetch=True)
         m.submodules.suppress = sup = HarrisSuppress(W, H, self.nms, self.fifo_depth, self.histogram)
         wiring.connect(m, wiring.flipped(self.i), gw.i)
         connect(m, gw.o, prod_in.i)

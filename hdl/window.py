@@ -51,7 +51,7 @@ class WindowGenerator(wiring.Component):
     prefetch : bool
         Read the line buffer up to three columns ahead into registers, so that its block RAM's
         enable and address come from registers and not from the stream handshake (timing: in the
-        whole sensor Harris's first window's RAM was placed far from its step logic). Costs
+        whole sensor Harris's windows' RAMs were placed far from their step logic). Costs
         3·(n − 1) pixel registers and needs ``width`` ≥ 4. The windows and their cycles are the same,
         except that the first pixel after reset waits two cycles for the registers to fill.
 
