@@ -140,6 +140,8 @@ def test_default_pnr_targets_leave_out_the_unroutable_sensor(monkeypatch, capsys
     assert (ecp5.squares, ecp5.products, default.squares, default.products) == (
         "ecp5_dsp", "ecp5_dsp", "table", "fabric")
     assert known["sensor_1group"]().groups == 1 and "sensor_1group" not in pnr.default_targets()
+    del ecp5, default
+    gc.collect()             # they are in reference cycles: collected here, under this test's filter
     classic, plain = (pnr.synth_script(n, "a.v", "a.json", "a.stat") for n in ("sensor_1group", "harris"))
     assert "abc -lut 4" in classic and "-run map_cells:" in classic and "abc" not in plain
 
