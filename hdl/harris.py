@@ -122,13 +122,11 @@ class HarrisResponse(wiring.Component):
         rows = {f"{k}{r}": sum(getattr(w.taps[r][c], k) for c in range(3))
                 for k in ("xx", "yy", "xy") for r in range(3)}
         s1 = p.stage(**rows, defined=defined, sof=w.sof, eol=w.eol)
-        s2 = p.stage(**{f"s{k}": sum(getattr(s1, f"{k}{r}") for r in range(3)) >> spec.SUM_SHIFT
-                        for k in ("xx", "yy", "xy")},
-                     defined=s1.defined, sof=s1.sof, eol=s1.eol)
+        sums = {k: sum(getattr(s1, f"{k}{r}") for r in range(3)) >> spec.SUM_SHIFT for k in ("xx", "yy", "xy")}
+        s2 = p.stage(**{f"s{k}": v for k, v in sums.items()}, defined=s1.defined, sof=s1.sof, eol=s1.eol)
         if self.products == "ecp5_dsp":
             # Each block's input registers load what stage 2 (and 3) registers, its output register
             # is stage 3's (and 4's) product.
-            sums = {k: sum(getattr(s1, f"{k}{r}") for r in range(3)) >> spec.SUM_SHIFT for k in ("xx", "yy", "xy")}
             a, b = (ecp5_product(m, f"{n}_product", x, y, p.en, p.en)
                     for n, x, y in (("a", sums["xx"], sums["yy"]), ("b", sums["xy"], sums["xy"])))
             s3 = p.stage(defined=s2.defined, sof=s2.sof, eol=s2.eol)

@@ -222,4 +222,3 @@ class WindowGenerator(wiring.Component):
         with m.If(ahead.restart):
             m.d.sync += [count.eq(0), ahead.have.eq(0), rp.eq(0), wp.eq(0), ra.eq(0)]
         return ahead
-

@@ -414,7 +414,8 @@ def _sim(sim, size, nms=True, fifo_depth=4096, threshold=model.DEFAULT_THRESHOLD
 
 @pytest.mark.parametrize("pattern,products", [("none", None), ("random", None), ("bursty", "ecp5_dsp")])
 def test_rtl_all_kinds(sim, pattern, products):
-    """Every image kind; the bursty run with the response's products in ECP5 multiplier blocks."""
+    """Every image kind; the bursty run with the gradients' and the response's products in ECP5
+    multiplier blocks."""
     _sim(sim, [40, 24], kinds=KINDS, pattern=pattern, seed=21, products=products)
 
 
