@@ -24,8 +24,8 @@ class FrameStore(wiring.Component):
     Pixels are packed four to a 32-bit word, pixel ``x`` in byte ``x % 4``, rows word-aligned.
     Each frame goes to the next free slot in rotation. A slot is busy while it holds the pair on
     offer or taken (until ``pair_done``), the pair pending behind it, or the last complete frame (the
-    next pair's template), and the frame just finished is never reused at once: at most six of
-    eight, so a free slot always exists and no frame is lost.
+    next pair's template), and neither the frame being written nor the one just finished is reused
+    at once: at most seven of eight, so a free slot always exists and no frame is lost.
     When two consecutive frames are complete their pair becomes pending; it is offered on ``pair``
     once no pair is on offer or taken, so an offer is never withdrawn and the matcher gets the
     newest pair when it is free. A newer pair replaces a pending one, which counts in ``skipped``.
@@ -34,7 +34,7 @@ class FrameStore(wiring.Component):
     ----------
     width, height : int
     slots : int
-        Slots in rotation (8 in the paper; at least 7).
+        Slots in rotation (8 in the paper, and at least 8).
     addr_bits : int
 
     Attributes
@@ -62,8 +62,8 @@ class FrameStore(wiring.Component):
         check_geometry(width, height)
         if width * height < 2:
             raise ValueError("frames of at least 2 pixels are needed (the free slot is chosen a cycle ahead)")
-        if slots < 7:
-            raise ValueError("at least 7 slots are needed so that a free slot always exists")
+        if slots < 8:
+            raise ValueError("at least 8 slots are needed so that a free slot always exists")
         self.width, self.height, self.slots, self.addr_bits = width, height, slots, addr_bits
         self.words_per_row, self.slot_shift = slot_geometry(width, height, slots, addr_bits)
         super().__init__({
@@ -93,18 +93,28 @@ class FrameStore(wiring.Component):
         pend_tf, pend_sf = Signal(16), Signal(16)
         last_slot, last_frame, last_valid = Signal(range(S)), Signal(16), Signal()
         held = self.pair.valid | taken
+        # A frame's completion takes effect a cycle after the controller accepts its last write
+        # (timing: that acceptance, a slice's ready, enabled some 80 registers and a 16-bit compare
+        # across the chip). In that cycle `done` is up, the frame's slot is `cur_d` (`cur` may
+        # already be the next frame's) and `number`, `before` are still its own (they change two
+        # cycles after the next frame's first pixel, which comes at the earliest at the acceptance).
+        done, cur_d = Signal(), Signal(range(S))
+        m.d.sync += cur_d.eq(cur)
 
         def busy(s):
             return ((held & ((offer_t == s) | (offer_s == s)))
                     | (pend_valid & ((pend_t == s) | (pend_s == s)))
-                    | (last_valid & (last_slot == s)))
+                    | (last_valid & (last_slot == s))
+                    | (done & (cur_d == s)))
 
         # The first free slot after `cur` in rotation, never `cur` itself: the frame just finished
-        # there may become the last complete frame at this very edge. It is a register, a cycle
-        # old where it is used (timing: its compares lay in front of the row address): a slot
-        # becomes busy only as `cur` or as the last frame, which was `cur`, so a slot free a cycle
-        # ago is still free — given that `cur` changed at least a cycle ago, i.e. frames of two
-        # pixels or more.
+        # there may become the last complete frame. It is a register, a cycle old where it is used
+        # (timing: its compares lay in front of the row address): a slot becomes busy only as `cur`
+        # or as the completing frame (`cur_d` while `done`, then the last frame), which was `cur`,
+        # so a slot free a cycle ago is still free — given that `cur` changed at least a cycle ago,
+        # i.e. frames of two pixels or more. In `done`'s cycle up to seven slots are busy or `cur`
+        # (a pair on offer, a pair pending, the last frame, the completing one and the next): hence
+        # eight slots.
         free = Signal(range(S), init=1)              # after reset: the slot after cur = 0
         for step in reversed(range(1, S)):
             cand = (cur + step) % S
@@ -136,14 +146,15 @@ class FrameStore(wiring.Component):
         number = Signal(16)                          # number of the frame being written
         before = Signal(16)                          # number − 1 (wrapping), kept with it (timing)
         m.d.comb += self.frame.eq(number)
-        complete = req.valid & req.ready & final_pending
+        m.d.sync += done.eq(req.valid & req.ready & final_pending)
         with m.If(req.ready):
             m.d.sync += [req.valid.eq(0), final_pending.eq(0)]
         # A frame starts with every sof at the start, also one dropped for its eol (it ends at once).
         # Its number is counted a cycle later, from a register: the start decision lay at the end of
         # the path through `take` into the enables of these 64 flip-flops (timing). No use of the
-        # number comes sooner: a frame's last write completes at least 2 cycles after its first pixel
-        # (frames of 2 pixels or more), and the frame before completes at the latest in that cycle.
+        # number comes sooner: `done` follows a frame's last write by a cycle, so at least 3 cycles
+        # after its first pixel (frames of 2 pixels or more), and the frame before's `done` comes at
+        # the latest in the cycle after that pixel.
         started = Signal()
         m.d.sync += started.eq(start & ((take & i.payload.sof) | (f.eol_bad & i.payload.sof)))
         with m.If(started):
@@ -190,12 +201,12 @@ class FrameStore(wiring.Component):
         with m.If(move):
             m.d.sync += [pair.valid.eq(1), offer_t.eq(pend_t), offer_s.eq(pend_s), pend_valid.eq(0),
                          pair.payload.template_frame.eq(pend_tf), pair.payload.search_frame.eq(pend_sf)]
-        with m.If(complete):
-            m.d.sync += [self.stored.eq(self.stored + 1), last_slot.eq(cur), last_frame.eq(number),
+        with m.If(done):
+            m.d.sync += [self.stored.eq(self.stored + 1), last_slot.eq(cur_d), last_frame.eq(number),
                          last_valid.eq(1)]
             with m.If(last_valid & (last_frame == before)):    # frame numbers wrap
                 # The newest pair becomes pending; one still pending is lost to it.
-                m.d.sync += [pend_t.eq(last_slot), pend_s.eq(cur), pend_tf.eq(last_frame),
+                m.d.sync += [pend_t.eq(last_slot), pend_s.eq(cur_d), pend_tf.eq(last_frame),
                              pend_sf.eq(number), pend_valid.eq(1)]
                 with m.If(pend_valid & ~move):
                     m.d.sync += self.skipped.eq(self.skipped + 1)
