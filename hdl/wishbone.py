@@ -134,8 +134,12 @@ class RegisterBank(wiring.Component):
         port = getattr(self, r.name.lower())
         write, access = write & sel, access & sel
         if r.kind == "rw":
-            with m.If(write):
-                m.d.sync += port.eq(((port & ~wmask) | (self.bus.dat_w & wmask)) & r.mask)
+            # A byte enable per lane, not a multiplexer per bit: each byte's flip-flops load the bus's
+            # byte when it is selected (their clock enable), and bits outside the mask stay 0.
+            for lane in range(4):
+                with m.If(write & self.bus.sel[lane]):
+                    m.d.sync += port.word_select(lane, 8).eq(self.bus.dat_w.word_select(lane, 8)
+                                                             & ((r.mask >> (8 * lane)) & 0xFF))
             return port
         if r.kind in ("ro", "w1c"):
             if r.kind == "ro":
