@@ -237,6 +237,28 @@ class Matcher(wiring.Component):
             out.append(prod)
         return out
 
+    def _align(self, m, job, out):
+        """Register into ``out`` each SRAM word for the groups, template rows aligned to the feature.
+
+        Of a template row's 3 words, its 8 pixels (from byte ``(x − T_OFF) % 4``) are sent as 2 words,
+        with the row's second and third; search words as they are. Here once, not in every group (a
+        64-bit multiplexer each). Returns the template rows still expected and the word's place in
+        its row (both set when a job is taken) and whether the word in the response goes to a group.
+        """
+        resp = self.mem.resp
+        prev = Signal(32, name="resp_prev")
+        t_rows, t_col = Signal(range(T + 1), name="t_rows"), Signal(range(TEMPLATE_WORDS), name="t_col")
+        in_template = t_rows != 0
+        pair = Cat(prev, resp.payload)
+        m.d.sync += out.eq(Mux(in_template, pair.bit_select((job.x - T_OFF)[:2] * 8, 32), resp.payload))
+        with m.If(resp.valid):
+            m.d.sync += prev.eq(resp.payload)
+            with m.If(in_template):
+                m.d.sync += t_col.eq(Mux(t_col == TEMPLATE_WORDS - 1, 0, t_col + 1))
+                with m.If(t_col == TEMPLATE_WORDS - 1):
+                    m.d.sync += t_rows.eq(t_rows - 1)
+        return t_rows, t_col, resp.valid & ~(in_template & (t_col == 0))
+
     def _collect(self, m):
         """Matches leave in dispatch order, one group after the other: the count of the pair's matches."""
         G, grps, matches = self.groups, self._groups, self.matches
@@ -281,11 +303,11 @@ class Matcher(wiring.Component):
         # The SRAM's words reach the groups through a register, with the choice of group: from `nxt`
         # through each group's word decision into its template memory's write was the whole ECP5
         # sensor's slowest path. A group's `loading` then falls a cycle later, and `nxt` moves after it.
-        word, word_for = Signal(32, name="group_word"), Signal(G, name="group_word_for")
-        m.d.sync += [word.eq(self.mem.resp.payload),
-                     word_for.eq(Cat(*(self.mem.resp.valid & (nxt == j) for j in range(G))))]
+        group_word, word_for = Signal(32, name="group_word"), Signal(G, name="group_word_for")
+        t_rows, t_col, forward = self._align(m, job, group_word)
+        m.d.sync += word_for.eq(Cat(*(forward & (nxt == j) for j in range(G))))
         for j, grp in enumerate(grps):
-            m.d.comb += [grp.job.eq(job), grp.word.eq(word), grp.word_valid.eq(word_for[j])]
+            m.d.comb += [grp.job.eq(job), grp.word.eq(group_word), grp.word_valid.eq(word_for[j])]
         m.d.comb += self.mem.resp.ready.eq(1)
 
         # Request addresses: 8 template rows of 3 words, then 32 search rows of 16 words.
@@ -315,7 +337,8 @@ class Matcher(wiring.Component):
                     m.d.sync += self.skipped.eq(self.skipped + 1)
                 with m.Elif(take_now):
                     m.d.sync += [job.x.eq(x), job.y.eq(y), job.sx.eq(head.sx), job.sy.eq(head.sy),
-                                 t_y.eq(y - T_OFF), in_search.eq(0), row.eq(0), word.eq(0)]
+                                 t_y.eq(y - T_OFF), in_search.eq(0), row.eq(0), word.eq(0),
+                                 t_rows.eq(T), t_col.eq(0)]
                     m.next = "START"
                 with m.Elif((head.valid & ~older & ~same) | (head.empty & ended)):
                     m.next = "DRAIN"

@@ -17,7 +17,8 @@ from heliovision.hdl.model.matcher import NEIGHBOURS, NU, NV, SH, SSD_BITS, SSD_
 from heliovision.hdl.pipeline import registered
 
 WORDS_PER_ROW = SW // 4          # 16 SRAM words per search-area row
-TEMPLATE_WORDS = 3               # an 8-pixel template row spans at most 3 words
+TEMPLATE_WORDS = 3               # SRAM words an 8-pixel template row spans at most
+ROW_WORDS = T // 4               # words of a template row aligned to its first pixel, as a group takes it
 
 
 class JobLayout(data.StructLayout):
@@ -107,8 +108,9 @@ class SSDGroup(wiring.Component):
     start : In(1)
         Pulse while ``free``: take ``job`` and load its template and search area from ``word``.
     word, word_valid : In(32), In(1)
-        The SRAM words of the job, in order: 8 template rows of 3 words from word
-        ``(x − 4) // 4``, then 32 search rows of 16 words from word ``sx / 4``.
+        The words of the job, in order: 8 template rows of 2 words, pixels ``x − 4 … x + 3`` of
+        the row (aligned by the dispatcher, once for all groups), then the search area's 32 rows of
+        16 SRAM words from word ``sx / 4``.
     loading : Out(1)
         Words of the job are still expected.
     free : Out(1)
@@ -166,17 +168,17 @@ class SSDGroup(wiring.Component):
                                bank=bank)
 
     def _loader(self, m, mem):
-        """Loading into the bank not computed: template rows are aligned to the feature as they arrive;
-        search words stored as is."""
+        """Loading into the bank not computed: a template row's two words into one entry, search words
+        as they are."""
         ld = SimpleNamespace(job=Signal(JobLayout(), name="ld_job"),
                              row=Signal(range(SH), name="ld_row"), word=Signal(range(WORDS_PER_ROW), name="ld_word"),
-                             search=Signal(name="ld_search"), t_acc=Signal(64, name="t_acc"),
+                             search=Signal(name="ld_search"), t_acc=Signal(32, name="t_acc"),
                              s_addr=Signal(range(SH * WORDS_PER_ROW), name="s_addr"), full=Signal(name="ld_full"))
         m.d.comb += [
             mem.t_wr.addr.eq(Cat(ld.row[:3], ~mem.bank)), mem.s_wr.addr.eq(Cat(ld.s_addr, ~mem.bank)),
             mem.s_wr.data.eq(self.word),
-            mem.t_wr.data.eq((Cat(ld.t_acc, self.word) >> (ld.job.x[:2] * 8))[:8 * T]),
-            mem.t_wr.en.eq(self.loading & self.word_valid & ~ld.search & (ld.word == TEMPLATE_WORDS - 1)),
+            mem.t_wr.data.eq(Cat(ld.t_acc, self.word)),
+            mem.t_wr.en.eq(self.loading & self.word_valid & ~ld.search & (ld.word == ROW_WORDS - 1)),
             mem.s_wr.en.eq(self.loading & self.word_valid & ld.search),
         ]
         return ld
@@ -351,8 +353,8 @@ class SSDGroup(wiring.Component):
                 with m.If(self.word_valid):
                     m.d.sync += ld.word.eq(ld.word + 1)
                     with m.If(~ld.search):
-                        m.d.sync += ld.t_acc.word_select(ld.word[:1], 32).eq(self.word)
-                        with m.If(ld.word == TEMPLATE_WORDS - 1):
+                        m.d.sync += ld.t_acc.eq(self.word)
+                        with m.If(ld.word == ROW_WORDS - 1):
                             m.d.sync += [ld.word.eq(0), ld.row.eq(ld.row + 1)]
                             with m.If(ld.row == T - 1):
                                 m.d.sync += [ld.search.eq(1), ld.row.eq(0)]
