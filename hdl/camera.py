@@ -3,7 +3,7 @@
 Spec: ``docs/camera.md``; model: ``hdl/model/camera.py``.
 """
 
-from amaranth import Module, Mux, Signal
+from amaranth import Cat, Module, Mux, Signal
 from amaranth.lib import cdc, wiring
 from amaranth.lib.fifo import AsyncFIFO
 from amaranth.lib.wiring import In, Out
@@ -12,17 +12,6 @@ from heliovision.hdl.pixel import PixelLayout, RGBLayout, check_geometry, pixel_
 
 #: Counters kept in the camera domain and brought to the system domain.
 COUNTERS = ("lost", "frames", "bad_lines", "bad_frames")
-
-
-def gray_decode(m, gray, name):
-    """Binary value of a Gray-coded signal, in log2(width) XOR levels."""
-    value = gray
-    shift = 1
-    while shift < len(gray):
-        step = Signal(len(gray), name=f"{name}_gray{shift}")
-        m.d.comb += step.eq(value ^ (value >> shift))
-        value, shift = step, shift * 2
-    return value
 
 
 class CameraIngress(wiring.Component):
@@ -121,14 +110,26 @@ class CameraIngress(wiring.Component):
         return counts
 
     def _system_side(self, m, counts):
-        """Gray-coded crossing of the counters, the clear base and the sticky overflow flag."""
-        for name, count in counts.items():
-            gray = Signal(32, name=f"cam_{name}_gray")
-            m.d.cam += gray.eq(count ^ (count >> 1))
-            synced = Signal(32, name=f"{name}_gray_sync")
-            m.submodules[f"sync_{name}"] = cdc.FFSynchronizer(gray, synced)
-            value = Signal(32, name=f"{name}_sync")
-            m.d.sync += value.eq(gray_decode(m, synced, name))
+        """The counters' crossing (a snapshot handshake), the clear base and the sticky overflow flag.
+
+        The camera side copies all four counters into a snapshot and toggles a request; the system
+        side, seeing the request through two flip-flops, copies the snapshot (unchanged since, and
+        until it answers) and toggles its acknowledgement back, which lets the camera side take the
+        next. No arithmetic crosses, unlike a Gray code's encoding and decoding per counter (about 80
+        LUT each).
+        """
+        snap = Signal(32 * len(counts), name="cam_snapshot")
+        req, ack = Signal(name="cam_request"), Signal(name="snapshot_ack")
+        req_sync, ack_sync = Signal(name="request_sync"), Signal(name="cam_ack_sync")
+        m.submodules.request_cdc = cdc.FFSynchronizer(req, req_sync)
+        m.submodules.ack_cdc = cdc.FFSynchronizer(ack, ack_sync, o_domain="cam")
+        with m.If(ack_sync == req):
+            m.d.cam += [snap.eq(Cat(*counts.values())), req.eq(~req)]
+        values = Signal(len(snap), name="snapshot")
+        with m.If(req_sync != ack):
+            m.d.sync += [values.eq(snap), ack.eq(~ack)]
+        for k, name in enumerate(counts):
+            value = values.word_select(k, 32)
             base = Signal(32, name=f"{name}_base")
             with m.If(self.clear):
                 m.d.sync += base.eq(value)
@@ -136,9 +137,11 @@ class CameraIngress(wiring.Component):
             # sensor's fault detection in one cycle (timing).
             m.d.sync += getattr(self, name).eq(Mux(self.clear, 0, value - base))
             if name == "lost":
-                last = Signal(32)
-                m.d.sync += last.eq(value)
+                # Between two snapshots `lost` grows by far less than 256 pixels: its low byte shows
+                # every change.
+                last = Signal(8)
+                m.d.sync += last.eq(value[:8])
                 with m.If(self.clear):
                     m.d.sync += self.overflow.eq(0)
-                with m.Elif(value != last):
+                with m.Elif(value[:8] != last):
                     m.d.sync += self.overflow.eq(1)
