@@ -139,11 +139,8 @@ class VisionSensor(wiring.Component):
         # The counters' compares are registered beside them, a cycle before the reframer hears of
         # it: in one cycle they and the route across the chip to the reframer were the 1-group
         # sensor's worst path.
-        changed = []
-        for k, count in enumerate((cam.lost, cam.bad_frames)):
-            last = Signal(32, name=f"reframe_fault_last{k}")
-            m.d.sync += last.eq(count)
-            changed.append(registered(m, f"reframe_fault{k}", last != count))
+        changed = [registered(m, f"reframe_fault{k}", _moved(m, f"reframe_fault_last{k}", count))
+                   for k, count in enumerate((cam.lost, cam.bad_frames))]
         m.d.comb += reframe.ended.eq(changed[0] | changed[1])
         status.update({f"camera.{n}": getattr(cam, n) for n in ("frames", "lost", "bad_lines", "bad_frames")})
         return reframe.o, status
@@ -363,13 +360,30 @@ class VisionSensor(wiring.Component):
                      bank.bus_ro_writes.eq(bank.ro_writes), bank.bus_empty_reads.eq(bank.empty_reads)]
         changed = list(self._lost.values())        # the losts counted here: the events themselves
         for k, raw in enumerate(error_sources):     # cleared in the cycle after CLEAR: no change then
-            last = Signal(len(raw), name=f"error_last{k}")
-            m.d.sync += last.eq(Mux(clear, 0, raw))
-            changed.append(last != raw)
+            changed.append(_moved(m, f"error_last{k}", raw, clear))
         error = Signal()
         m.d.comb += error.eq(Cat(*changed).any())      # an expression: never X under Icarus at time 0
-        m.d.comb += bank.irq_pending_set.eq(Cat(self._irq_matches, self._irq_streaks, error, *self._irq_half))
+        # The causes reach IRQ_PENDING through a register (timing: the streak FIFO's level through the
+        # colour pipeline's output and the OR of the error changes into the pending bits was the whole
+        # ECP5 sensor's slowest path): a cause is pending a cycle after it happens.
+        causes = Signal(regs.IRQ_CAUSES)
+        m.d.sync += causes.eq(Cat(self._irq_matches, self._irq_streaks, error, *self._irq_half))
+        m.d.comb += bank.irq_pending_set.eq(causes)
         m.d.comb += self.irq.eq((bank.irq_pending & bank.irq_enable)[:regs.IRQ_CAUSES].any())
+
+
+#: A status counter moves by less than 2 ** CHANGE_BITS in a cycle (by 1 in the cores; the camera's,
+#: through their Gray-coded crossing, by a few), so its low bits show every change: a compare of 8
+#: bits, not 32.
+CHANGE_BITS = 8
+
+
+def _moved(m, name, counter, clear=0):
+    """Whether ``counter`` changed since the cycle before (its low bits kept in register ``name``; 0
+    at ``clear``, when the counters restart to 0)."""
+    last = Signal(CHANGE_BITS, name=name)
+    m.d.sync += last.eq(Mux(clear, 0, counter[:CHANGE_BITS]))
+    return last != counter[:CHANGE_BITS]
 
 
 def _count(m, counter, event, clear):
