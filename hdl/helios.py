@@ -17,7 +17,7 @@ from amaranth.lib.wiring import connect
 from amaranth.vendor import XilinxPlatform
 
 from heliovision.hdl.model.matcher import GROUPS
-from heliovision.hdl.sensor import VisionSensor
+from heliovision.hdl.sensor import VIRTEX4, VisionSensor
 from heliovision.hdl.sram import ADDR_BITS
 from heliovision.hdl.zbt import PINS, ZBTBus
 
@@ -149,8 +149,8 @@ class HeliosTop(Elaboratable):
     sensor (the reset value, 3, is that of the bare part).
     """
 
-    def __init__(self, width=640, height=480, groups=GROUPS, lanes=4):
-        self.sensor = VisionSensor(width, height, groups, lanes)
+    def __init__(self, width=640, height=480, groups=GROUPS, lanes=4, squares=VIRTEX4["squares"]):
+        self.sensor = VisionSensor(width, height, groups, lanes, squares=squares)
 
     def elaborate(self, platform):
         m = Module()

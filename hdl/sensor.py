@@ -36,6 +36,10 @@ BUS_ADDR_BITS = 8
 #: six 4-lane groups, two squaring with DSP48s and four from block-RAM tables, so that neither
 #: the XC4VFX60's 128 DSP48s nor its 232 RAMB16s run out.
 PAPER_60FPS = {"groups": 6, "lanes": 4, "squares": ("multiplier",) * 2 + ("table",) * 4}
+#: The default sensor as built for the Virtex-4 (``make synth``'s ``sensor_fx60``, ``make ise``): the
+#: correlator's byte differences four to a DSP48 slice (24 of them) instead of carry chains in the
+#: fabric (864 LUT), squares from block-RAM tables.
+VIRTEX4 = {"squares": "dsp48_table"}
 #: Cycles the frame gate waits for the cores to finish a frame before it admits the next anyway.
 GATE_TIMEOUT = 1 << 20
 

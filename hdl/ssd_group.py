@@ -12,6 +12,8 @@ from amaranth.lib import data, stream, wiring
 from amaranth.lib.memory import Memory
 from amaranth.lib.wiring import In, Out
 
+from heliovision.hdl.dsp48 import LANES as DSP48_LANES
+from heliovision.hdl.dsp48 import DSP48Differences
 from heliovision.hdl.ecp5_multiplier import ECP5Multiplier
 from heliovision.hdl.model.matcher import NEIGHBOURS, NU, NV, SH, SSD_BITS, SSD_NONE, SW, T_OFF, T
 from heliovision.hdl.pipeline import registered
@@ -38,7 +40,7 @@ class MatchLayout(data.StructLayout):
 
 
 #: ways of forming a squared difference (``SSDGroup(squares=…)``)
-SQUARES = ("table", "multiplier", "ecp5_dsp")
+SQUARES = ("table", "multiplier", "ecp5_dsp", "dsp48_table")
 
 
 def group_geometry(lanes):
@@ -99,7 +101,9 @@ class SSDGroup(wiring.Component):
         block-RAM tables of the 511 squares of a difference, two per table (its two ports); or
         ``"multiplier"``, one multiplier (DSP48) each, registered on both sides (2 cycles more per
         feature); or ``"ecp5_dsp"``, the same cycles with the three registers inside an ECP5
-        ``MULT18X18D`` (``hdl/ecp5_multiplier.py``; for the ECP5 flow). Same values.
+        ``MULT18X18D`` (``hdl/ecp5_multiplier.py``; for the ECP5 flow); or ``"dsp48_table"``, the
+        tables' squares of differences formed four at a time in Virtex-4 DSP48 slices instead of
+        the fabric (``hdl/dsp48.py``; for the Virtex-4 flow: 8 per lane, no LUT). Same values.
 
     Attributes
     ----------
@@ -208,11 +212,8 @@ class SSDGroup(wiring.Component):
         ad = [[Signal(signed(9), name=f"d_{ln}_{c}") for c in range(T)] for ln in range(L)]
         sq = [[Signal(16, name=f"sq_{ln}_{c}") for c in range(T)] for ln in range(L)]
         s1b = [delayed(f"s1b_{n}", val) for n, val in zip(("valid", "v", "g", "r"), s1)]
-        for ln in range(L):
-            for c in range(T):
-                a, b = seg.word_select(ln + c, 8), row.word_select(c, 8)
-                with m.If(s1[0]):
-                    m.d.sync += ad[ln][c].eq(a - b)
+        self._differences(m, [(seg.word_select(ln + c, 8), row.word_select(c, 8)) for ln in range(L) for c in range(T)],
+                          [d for lane in ad for d in lane], s1[0])
         sq_stage, sq_valids = self._squares(m, [d for lane in ad for d in lane], [q for lane in sq for q in lane], s1b)
         s2 = [delayed(f"s2_{n}", val) for n, val in zip(("valid", "v", "g", "r"), sq_stage)]
         # Stage 2: the squares are registered once more (a block RAM's or a multiplier's output and
@@ -417,6 +418,19 @@ class SSDGroup(wiring.Component):
         m.d.comb += [computing.eq(~fsm.ongoing("IDLE")), self.busy.eq(computing | ~self.free)]
         return computing
 
+    def _differences(self, m, pairs, diffs, en):
+        """Register ``diffs[k] = a − b`` of each of the ``pairs`` of bytes where ``en`` is high: in the
+        fabric, or with ``"dsp48_table"`` as ``a − b + 256`` (the top bit inverted) in DSP48 slices."""
+        if self.squares != "dsp48_table":
+            with m.If(en):
+                m.d.sync += [d.eq(a - b) for d, (a, b) in zip(diffs, pairs)]
+            return
+        for k in range(0, len(pairs), DSP48_LANES):
+            m.submodules[f"differences_{k // DSP48_LANES}"] = block = DSP48Differences()
+            m.d.comb += [block.en.eq(en), *(d.eq(block.d[j]) for j, d in enumerate(diffs[k:k + DSP48_LANES]))]
+            for j, (a, b) in enumerate(pairs[k:k + DSP48_LANES]):
+                m.d.comb += [block.a[j].eq(a), block.b[j].eq(b)]
+
     def _squares(self, m, diffs, squares, stage):
         """Register ``squares[k] = diffs[k]²`` from the ``diffs`` of pipeline stage ``stage`` (its
         ``(valid, v, g, r)``); returns the stage whose cycle the squares are registered in and the valid
@@ -445,10 +459,12 @@ class SSDGroup(wiring.Component):
                 m.d.sync += [sq.eq(p) for sq, p in zip(squares, product)]
             return sd, [sc[0], sd[0]]
         en = stage[0]
-        # The table is addressed by the difference's 9 bits (two's complement): 511 squares, 8 kbit.
-        # A block RAM has two read ports, so one table serves two differences; "block" keeps
-        # synthesis from building the table out of LUTs.
+        # The table is addressed by the difference's 9 bits (two's complement, or biased by 256 from the
+        # DSP48s): 511 squares, 8 kbit. A block RAM has two read ports, so one table serves two
+        # differences; "block" keeps synthesis from building the table out of LUTs.
         init = [d * d for d in range(256)] + [0] + [d * d for d in range(255, 0, -1)]   # −256 cannot occur
+        if self.squares == "dsp48_table":
+            init = init[256:] + init[:256]           # entry i is (i − 256)²: i = 0 cannot occur
         for k in range(0, len(diffs), 2):
             table = Memory(shape=16, depth=512, init=init, attrs={"ram_style": "block"})
             m.submodules[f"squares_{k // 2}"] = table

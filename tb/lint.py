@@ -10,7 +10,7 @@ import re
 import subprocess
 import sys
 
-from heliovision.hdl.sim import MULT18X18D, simulators
+from heliovision.hdl.sim import DSP48, MULT18X18D, simulators
 
 #: Warning classes produced by Amaranth's code generation, with the reason they are harmless.
 WAIVED = {
@@ -43,6 +43,8 @@ def lint(path, binary, env):
     cmd = [binary, "--lint-only", "-Wall", str(path)]
     if re.search(r"^\s*MULT18X18D\b", text, re.M):     # an ECP5 multiplier block: its model, as a library
         cmd += ["-v", str(MULT18X18D)]
+    if re.search(r"^\s*DSP48\b", text, re.M):          # a Virtex-4 DSP48 slice: its model, as a library
+        cmd += ["-v", str(DSP48)]
     out = subprocess.run(cmd, capture_output=True, text=True, env=env).stderr
     problems = []
     lines = out.splitlines()

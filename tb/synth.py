@@ -30,9 +30,10 @@ FX60 = {"lut": 50560, "ff": 50560, "ramb16": 232, "dsp48": 128}
 #: option; the rest of the script is ``synth_xilinx``'s own. Another core on which ABC9 dies the same
 #: way (its log ends at "Running ABC command") is synthesised again with classic ABC, and the table
 #: says so. ABC9 stays the default so that the other cores' figures stay comparable with earlier ones.
-CLASSIC_ABC = {"colour_class", "colour_pipeline", "sensor", "sensor_60fps"}
-#: the integrated sensors: the default (the paper's rate at 30 fps) and the 60 fps correlator
-SENSORS = ("sensor", "sensor_60fps")
+CLASSIC_ABC = {"colour_class", "colour_pipeline", "sensor", "sensor_fx60", "sensor_60fps"}
+#: the integrated sensors: the default (the paper's rate at 30 fps), the same built for the Virtex-4 (DSP48
+#: differences, as `make ise` builds it) and the 60 fps correlator
+SENSORS = ("sensor", "sensor_fx60", "sensor_60fps")
 
 #: ``synth_xilinx``'s ``map_luts`` step with classic ABC instead of ABC9 (Virtex-4: LUT4).
 _MAP_LUTS_CLASSIC = """\
@@ -52,13 +53,14 @@ class FlowError(Exception):
 
 def _targets():
     from heliovision.hdl.cores import CORES
-    from heliovision.hdl.sensor import PAPER_60FPS, VisionSensor
+    from heliovision.hdl.sensor import PAPER_60FPS, VIRTEX4, VisionSensor
     from heliovision.hdl.ssd_group import SSDGroup
 
     targets = dict(CORES)
     for lanes in (8, 16):                    # the correlator organisations compared in docs/matcher.md
         targets[f"ssd_group{lanes}"] = lambda lanes=lanes: SSDGroup(lanes)
     targets["ssd_group_multiplier"] = lambda: SSDGroup(4, "multiplier")
+    targets["sensor_fx60"] = lambda: VisionSensor(640, 480, **VIRTEX4)
     targets["sensor_60fps"] = lambda: VisionSensor(640, 480, **PAPER_60FPS)
     return targets
 
@@ -257,7 +259,7 @@ def synthesise(name, component=None, parts=False):
     ----------
     name : str
         Core name (a key of :mod:`heliovision.hdl.cores`, ``ssd_group8``, ``ssd_group16``, ``ssd_group_multiplier`` or
-        ``sensor_60fps``).
+        ``sensor_fx60``, ``sensor_60fps``).
     component : amaranth component, optional
         The component to synthesise instead of ``name``'s default.
     parts : bool

@@ -63,3 +63,14 @@ def test_verilog_is_reproducible():
     from heliovision.hdl.cores import CORES
 
     assert to_verilog(CORES["window3"](), "window3") == to_verilog(CORES["window3"](), "window3")
+
+
+def test_lint_passes_a_group_with_dsp48_differences(tmp_path):
+    """An instantiated DSP48 is linted against its model (``hdl/sim/dsp48.v``): a correlator group
+    forming its differences in the slices."""
+    from heliovision.hdl.ssd_group import SSDGroup
+
+    path = tmp_path / "ssd_group_dsp48.v"
+    path.write_text(to_verilog(SSDGroup(4, "dsp48_table"), "ssd_group_dsp48"))
+    sim = simulators.verilator()
+    assert lint.lint(path, sim.binary, {**os.environ, **sim.env}) == []

@@ -14,7 +14,7 @@ import pytest
 
 from heliovision.hdl.model import harris, matcher
 from heliovision.hdl.model.pixel import frame_to_transfers
-from heliovision.hdl.sim import MULT18X18D, ZBT_SRAM, capture
+from heliovision.hdl.sim import DSP48, MULT18X18D, ZBT_SRAM, capture
 from tb import images, runner
 from tb.scoreboard import compare_records, compare_values
 
@@ -191,7 +191,7 @@ def _sim(sim, size, groups=1, lanes=4, buffer_depth=8192, squares="table", produ
     params = {"width": size[0], "height": size[1], "groups": groups, "lanes": lanes,
               "buffer_depth": buffer_depth, "squares": squares, "products": products}
     kinds = ([squares] if isinstance(squares, str) else squares) + [products]
-    blocks = [MULT18X18D] if "ecp5_dsp" in kinds else []
+    blocks = [MULT18X18D] * ("ecp5_dsp" in kinds) + [DSP48] * ("dsp48_table" in kinds)
     runner.run(sim, "matcher_system", "heliovision.hdl.sim.harness:MatcherSystem", params, "tb.test_matcher_rtl",
                env={"size": size, "buffer_depth": buffer_depth, **cfg}, extra_sources=[ZBT_SRAM, *blocks])
 
@@ -204,7 +204,7 @@ THRESHOLD_100K = int(harris.strength_code(100 << 10))
 
 
 @pytest.mark.parametrize("lanes,groups,depth,squares,pattern,latency,offsets", [
-    (4, 2, 8192, ["multiplier", "ecp5_dsp"], "random", 4, None), (8, 2, 16, "table", "bursty", 2, None),
+    (4, 2, 8192, ["multiplier", "ecp5_dsp"], "random", 4, None), (8, 2, 16, ["dsp48_table", "table"], "bursty", 2, None),
     (16, 2, 8192, "table", "none", 1, None),
     # Two minutes under Icarus (make sim), seconds under Verilator (make test).
     pytest.param(16, 2, 8192, "table", "random", 3, [[20, -14], [-1024, 511], [6, -3]],
@@ -212,11 +212,12 @@ THRESHOLD_100K = int(harris.strength_code(100 << 10))
     pytest.param(16, 2, 8192, "table", "random", 2,
                  [[2, -3, 9830, -6554], [0, 0, -32768, 32767], [-7, 9, 1234, -23456]],
                  marks=pytest.mark.slow_on_icarus)],
-    ids=["4-2-8192-multiplier+ecp5_dsp-random-4", "8-2-16-table-bursty-2", "16-2-8192-table-none-1",
+    ids=["4-2-8192-multiplier+ecp5_dsp-random-4", "8-2-16-dsp48_table+table-bursty-2", "16-2-8192-table-none-1",
          "16-2-8192-table-random-3-offsets", "16-2-8192-table-random-2-linear-ecp5_dsp"])
 def test_rtl_textured_pairs(sim, lanes, groups, depth, squares, pattern, latency, offsets):
     """Three frames moving by (3, −2): both pairs, every group organisation and every way of
-    squaring (a group of multipliers beside one of ECP5 multiplier blocks), back-pressure, each SRAM
+    squaring (a group of multipliers beside one of ECP5 multiplier blocks, one with DSP48 differences
+    beside one with fabric ones), back-pressure, each SRAM
     latency; with ``offsets``, four frames moving by (−6, 8) and a search offset per pair (in
     70 × 40 frames most areas clamp to a border: the extremes clamp all of them), changed between
     pairs and disturbed while a pair is matched. Of its 23 matches,

@@ -45,7 +45,8 @@ def test_wheel_installs_one_namespace_with_its_verilog(tmp_path):
                    check=True, capture_output=True)
     (wheel,) = tmp_path.glob("heliovision-*.whl")
     names = zipfile.ZipFile(wheel).namelist()
-    shipped = {"heliovision/hdl/sim/zbt_sram.v", "heliovision/hdl/sim/mult18x18d.v", "heliovision/sw/data/classes.json"}
+    shipped = {"heliovision/hdl/sim/zbt_sram.v", "heliovision/hdl/sim/mult18x18d.v",
+               "heliovision/hdl/sim/dsp48.v", "heliovision/sw/data/classes.json"}
     assert shipped <= set(names)
     assert "heliovision/hdl/sim/freerun.py" in names and "heliovision/sw/cli.py" in names
     tops = {n.split("/")[0] for n in names if not n.startswith("heliovision-")}
