@@ -16,7 +16,7 @@ from heliovision.hdl.banked_fifo import BankedFIFO
 from heliovision.hdl.ecp5_multiplier import check_products, ecp5_product
 from heliovision.hdl.limits import MAX_HEIGHT, MAX_WIDTH
 from heliovision.hdl.model import harris as spec
-from heliovision.hdl.pipeline import Pipeline, registered, registered_below
+from heliovision.hdl.pipeline import Pipeline, registered_below
 from heliovision.hdl.pixel import check_geometry, pixel_stream
 from heliovision.hdl.skid import SkidBuffer
 from heliovision.hdl.window import WindowGenerator, WindowLayout
@@ -212,14 +212,17 @@ class HarrisSuppress(wiring.Component):
         thr = Mux(self.threshold == 0, 1, self.threshold)
         in_border = (w.x >= B) & (w.x < W - B) & (w.y >= B) & (w.y < H - B)
         hist = {"candidate": peak & in_border & (c != 0), "bin": hist_bin(m, c)} if self.histogram else {}
+        eof = (w.x == W - 1) & (w.y == H - 1)
         s1 = p.stage(strength=c, x=w.x, y=w.y, sof=w.sof, eol=w.eol, feature=peak & in_border & (c >= thr),
-                     eof=(w.x == W - 1) & (w.y == H - 1), **hist)
-        # Whether the end-of-frame record may have to wait, from the last cycle's level: the level
-        # grows by one a cycle at most, so below depth − 2 then, the FIFO has room now. The stall of
-        # the whole detector then starts at a register, not at the FIFO's level compare (timing);
-        # the record waits for two free entries, not one.
-        crowded = registered(m, "eof_crowded", fifo.level >= self.fifo_depth - 2)
-        m.d.comb += eof_blocked.eq(p.valid_at(s1) & s1.eof & crowded)
+                     eof=eof, **hist)
+        # Whether the end-of-frame record in stage 1 must wait, judged by the last cycle's level: it
+        # grows by one a cycle at most, so below depth − 2 then, the FIFO has room now (the record
+        # waits for two free entries, not one). The decision is a register, computed a cycle ahead
+        # from what stage 1 will hold: the whole detector's stall starts at one flip-flop (timing: in
+        # the whole sensor the gate of the level's register and stage 1's, the stall and the last
+        # window's step were placed across Harris).
+        crowded = fifo.level >= self.fifo_depth - 2
+        m.d.sync += eof_blocked.eq(Mux(p.en, self.i.valid & eof, p.valid_at(s1) & s1.eof) & crowded)
         p.output(data=s1.strength, sof=s1.sof, eol=s1.eol)
 
         # Keep the last FIFO entry for the end-of-frame record: room is level < depth − 1, kept as a
