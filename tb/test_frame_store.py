@@ -23,6 +23,14 @@ def test_model_packing_and_slots():
     assert pairs([True, True, False, True, True, True]) == [(0, 1), (3, 4), (4, 5)]
 
 
+def test_fewer_than_eight_slots_are_refused():
+    """Up to seven slots can be busy or current at once (docs/frame_store.md): seven would leave none."""
+    from heliovision.hdl.frame_store import FrameStore
+
+    with pytest.raises(ValueError, match="at least 8 slots"):
+        FrameStore(64, 32, slots=7)
+
+
 def test_model_pair_stream_never_withdraws_and_offers_the_newest():
     model = PairStream()
     model.step(new_pair=(0, 1))
