@@ -38,7 +38,7 @@ BUS_ADDR_BITS = 8
 PAPER_60FPS = {"groups": 6, "lanes": 4, "squares": ("multiplier",) * 2 + ("table",) * 4}
 #: The default sensor as built for the Virtex-4 (``make synth``'s ``sensor_fx60``, ``make ise``): the
 #: correlator's byte differences four to a DSP48 slice (24 of them) instead of carry chains in the
-#: fabric (864 LUT), squares from block-RAM tables.
+#: fabric (about 250 LUT per group), squares from block-RAM tables.
 VIRTEX4 = {"squares": "dsp48_table"}
 #: Cycles the frame gate waits for the cores to finish a frame before it admits the next anyway.
 GATE_TIMEOUT = 1 << 20
@@ -376,9 +376,9 @@ class VisionSensor(wiring.Component):
         m.d.comb += self.irq.eq((bank.irq_pending & bank.irq_enable)[:regs.IRQ_CAUSES].any())
 
 
-#: A status counter moves by less than 2 ** CHANGE_BITS in a cycle (by 1 in the cores; the camera's,
-#: through their Gray-coded crossing, by a few), so its low bits show every change: a compare of 8
-#: bits, not 32.
+#: A status counter moves by less than 2 ** CHANGE_BITS in a cycle (by 1 in most cores, by a few
+#: records in the streak finder and by a snapshot's few pixels or lines in the camera's), so its low
+#: bits show every change: a compare of 8 bits, not 32.
 CHANGE_BITS = 8
 
 

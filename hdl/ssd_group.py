@@ -101,9 +101,9 @@ class SSDGroup(wiring.Component):
         block-RAM tables of the 511 squares of a difference, two per table (its two ports); or
         ``"multiplier"``, one multiplier (DSP48) each, registered on both sides (2 cycles more per
         feature); or ``"ecp5_dsp"``, the same cycles with the three registers inside an ECP5
-        ``MULT18X18D`` (``hdl/ecp5_multiplier.py``; for the ECP5 flow); or ``"dsp48_table"``, the
-        tables' squares of differences formed four at a time in Virtex-4 DSP48 slices instead of
-        the fabric (``hdl/dsp48.py``; for the Virtex-4 flow: 8 per lane, no LUT). Same values.
+        ``MULT18X18D`` (``hdl/ecp5_multiplier.py``; for the ECP5 flow); or ``"dsp48_table"``,
+        tables as ``"table"`` with the differences formed four at a time in Virtex-4 DSP48 slices
+        (``hdl/dsp48.py``; for the Virtex-4 flow: 2 slices per lane instead of 72 LUTs). Same values.
 
     Attributes
     ----------
