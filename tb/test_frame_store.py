@@ -1,5 +1,7 @@
 """Frame store: frames through the SRAM controller into rotating slots, read back by a mock matcher."""
 
+import gc
+
 import cocotb
 import numpy as np
 import pytest
@@ -23,12 +25,15 @@ def test_model_packing_and_slots():
     assert pairs([True, True, False, True, True, True]) == [(0, 1), (3, 4), (4, 5)]
 
 
+@pytest.mark.filterwarnings("ignore::amaranth.hdl.UnusedElaboratable")      # refused, never elaborated
 def test_fewer_than_eight_slots_are_refused():
     """Up to seven slots can be busy or current at once (docs/frame_store.md): seven would leave none."""
     from heliovision.hdl.frame_store import FrameStore
 
-    with pytest.raises(ValueError, match="at least 8 slots"):
+    with pytest.raises(ValueError, match="at least 8 slots") as refused:
         FrameStore(64, 32, slots=7)
+    del refused                     # the traceback holds the half-built store: collect it here
+    gc.collect()
 
 
 def test_model_pair_stream_never_withdraws_and_offers_the_newest():

@@ -204,7 +204,8 @@ THRESHOLD_100K = int(harris.strength_code(100 << 10))
 
 
 @pytest.mark.parametrize("lanes,groups,depth,squares,pattern,latency,offsets", [
-    (4, 2, 8192, ["multiplier", "ecp5_dsp"], "random", 4, None), (8, 2, 16, ["dsp48_table", "table"], "bursty", 2, None),
+    (4, 2, 8192, ["multiplier", "ecp5_dsp"], "random", 4, None),
+    (8, 2, 16, ["dsp48_table", "table"], "bursty", 2, None),
     (16, 2, 8192, "table", "none", 1, None),
     # Two minutes under Icarus (make sim), seconds under Verilator (make test).
     pytest.param(16, 2, 8192, "table", "random", 3, [[20, -14], [-1024, 511], [6, -3]],
