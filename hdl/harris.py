@@ -400,10 +400,9 @@ class Harris(wiring.Component):
     def elaborate(self, platform):
         m = Module()
         W, H = self.width, self.height
-        # The first and last windows' line buffers read ahead (prefetch): in the whole sensor the
-        # step decision reached the first window's block RAM enable 54 rows away, and the last
-        # one's address 49 (timing). The sum window's step comes from two slices' registers, and its
-        # 38-bit pixels would make reading ahead cost 177 LUT on the XC4V: it reads as it steps.
+        # The windows' line buffers read ahead (prefetch): in the whole sensor the step decision
+        # reached the first window's block RAM enable 54 rows away, and the last one's address 49
+        # (timing).
         m.submodules.grad_window = gw = WindowGenerator(3, 8, W, H, prefetch=True)
         m.submodules.products_in = prod_in = SkidBuffer(gw.o.payload.shape())
         m.submodules.products = prod = HarrisProducts(W, H, self.products)
@@ -411,7 +410,7 @@ class Harris(wiring.Component):
         # and the two last windows cut that chain in four (timing; one cycle of latency each). In
         # the whole sensor the products' ready reached the first window's line buffer across the chip.
         m.submodules.sum_in = sum_in = SkidBuffer(prod.o.payload.shape())
-        m.submodules.sum_window = sw = WindowGenerator(3, ProductLayout(), W, H)
+        m.submodules.sum_window = sw = WindowGenerator(3, ProductLayout(), W, H, prefetch=True)
         m.submodules.strength = resp = HarrisResponse(W, H, self.products)
         m.submodules.nms_in = nms_in = SkidBuffer(resp.o.payload.shape())
         m.submodules.nms_window = nw = WindowGenerator(3, spec.STRENGTH_BITS, W, H, prefetch=True)
