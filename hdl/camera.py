@@ -110,38 +110,46 @@ class CameraIngress(wiring.Component):
         return counts
 
     def _system_side(self, m, counts):
-        """The counters' crossing (a snapshot handshake), the clear base and the sticky overflow flag.
+        """The counters' crossing (a snapshot handshake), their restart at ``clear`` and the sticky
+        overflow flag.
 
         The camera side copies all four counters into a snapshot and toggles a request; the system
         side, seeing the request through two flip-flops, copies the snapshot (unchanged since, and
         until it answers) and toggles its acknowledgement back, which lets the camera side take the
         next. No arithmetic crosses, unlike a Gray code's encoding and decoding per counter (about 80
-        LUT each).
+        LUT each). ``clear`` crosses too, as a toggle: the camera side restarts its counters when it
+        sees it and tags its snapshots with the last toggle seen; the system side shows 0 from the
+        cycle after ``clear`` until a snapshot tagged with its toggle arrives (no base to subtract:
+        32 LUT per counter). A ``clear`` while one is crossing is the same restart.
         """
-        snap = Signal(32 * len(counts), name="cam_snapshot")
+        snap = Signal(32 * len(counts) + 1, name="cam_snapshot")
         req, ack = Signal(name="cam_request"), Signal(name="snapshot_ack")
+        clr, clr_cam, clr_seen = Signal(name="clear_toggle"), Signal(name="cam_clear_sync"), Signal(name="cam_cleared")
         req_sync, ack_sync = Signal(name="request_sync"), Signal(name="cam_ack_sync")
         m.submodules.request_cdc = cdc.FFSynchronizer(req, req_sync)
         m.submodules.ack_cdc = cdc.FFSynchronizer(ack, ack_sync, o_domain="cam")
+        m.submodules.clear_cdc = cdc.FFSynchronizer(clr, clr_cam, o_domain="cam")
+        with m.If(clr_cam != clr_seen):             # last: it wins over the counts' increments
+            m.d.cam += [clr_seen.eq(clr_cam), *(count.eq(0) for count in counts.values())]
         with m.If(ack_sync == req):
-            m.d.cam += [snap.eq(Cat(*counts.values())), req.eq(~req)]
+            m.d.cam += [snap.eq(Cat(*counts.values(), clr_seen)), req.eq(~req)]
         values = Signal(len(snap), name="snapshot")
         with m.If(req_sync != ack):
             m.d.sync += [values.eq(snap), ack.eq(~ack)]
+        current = values[-1] == clr                 # the snapshot counts from the last clear
+        crossing = Signal()                         # a clear has not come back in a snapshot yet
+        m.d.sync += crossing.eq(Mux(self.clear, 1, crossing & ~current))
+        with m.If(self.clear & ~crossing):
+            m.d.sync += clr.eq(~clr)
         for k, name in enumerate(counts):
-            value = values.word_select(k, 32)
-            base = Signal(32, name=f"{name}_base")
-            with m.If(self.clear):
-                m.d.sync += base.eq(value)
-            # Registered: the 32-bit subtraction fed the register bank's read multiplexer and the
-            # sensor's fault detection in one cycle (timing).
-            m.d.sync += getattr(self, name).eq(Mux(self.clear, 0, value - base))
-            if name == "lost":
-                # Between two snapshots `lost` grows by far less than 256 pixels: its low byte shows
-                # every change.
-                last = Signal(8)
-                m.d.sync += last.eq(value[:8])
-                with m.If(self.clear):
-                    m.d.sync += self.overflow.eq(0)
-                with m.Elif(value[:8] != last):
-                    m.d.sync += self.overflow.eq(1)
+            # Registered: the values fed the register bank's read multiplexer and the sensor's fault
+            # detection (timing).
+            m.d.sync += getattr(self, name).eq(Mux(self.clear | crossing | ~current, 0, values.word_select(k, 32)))
+        # Between two snapshots `lost` grows by far less than 256 pixels: its low byte shows every
+        # change. It is watched on the output, which restarts at 0 with `clear`.
+        last = Signal(8)
+        m.d.sync += last.eq(Mux(self.clear, 0, self.lost[:8]))
+        with m.If(self.clear):
+            m.d.sync += self.overflow.eq(0)
+        with m.Elif(self.lost[:8] != last):
+            m.d.sync += self.overflow.eq(1)
