@@ -165,7 +165,9 @@ class VisionSensor(wiring.Component):
         # are registered): in the same cycle they would lie on the path from the gate into every
         # core's input (timing). A sof waits one cycle more; the next sof is a frame away.
         m.d.sync += idle.eq((self._done_frames["harris"] == entered) & (self._done_frames["colour"] == entered))
-        timed_out = registered(m, "timed_out", waited == GATE_TIMEOUT)
+        # `waited` counts up from 0 and is reset at the release, so reaching the timeout is passing it: a
+        # power of two, one bit.
+        timed_out = registered(m, "timed_out", waited >= GATE_TIMEOUT)
         sof = source.valid & source.payload.sof
         opened = Signal()                    # the sof on offer was released and waits to transfer
         release = Signal()
