@@ -113,8 +113,8 @@ class HarrisResponse(wiring.Component):
         m = Module()
         # The stages move only when the output may move (they do not fill a bubble while it is
         # stalled): the stall then comes from the next slice's register alone, not through the
-        # output's valid, on its way to the sum window's step and its line buffer's address (timing:
-        # the whole ECP5 sensor's slowest path once that window no longer read ahead).
+        # output's valid, on its way to the sum window's step (timing: with that window not reading
+        # ahead, the path on into its line buffer's address was the ECP5 sensor's slowest, 87.6 MHz).
         p = Pipeline(m, self.i, self.o, hold=~self.o.ready)
         w = self.i.payload
         cells = [w.taps[r][c] for r in range(3) for c in range(3)]
