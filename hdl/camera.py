@@ -8,6 +8,7 @@ from amaranth.lib import cdc, wiring
 from amaranth.lib.fifo import AsyncFIFO
 from amaranth.lib.wiring import In, Out
 
+from heliovision.hdl.pipeline import counter_moved
 from heliovision.hdl.pixel import PixelLayout, RGBLayout, check_geometry, pixel_stream
 
 #: Counters kept in the camera domain and brought to the system domain.
@@ -147,9 +148,8 @@ class CameraIngress(wiring.Component):
             m.d.sync += getattr(self, name).eq(Mux(self.clear | crossing | ~current, 0, values.word_select(k, 32)))
         # Between two snapshots `lost` grows by far less than 256 pixels: its low byte shows every
         # change. It is watched on the output, which restarts at 0 with `clear`.
-        last = Signal(8)
-        m.d.sync += last.eq(Mux(self.clear, 0, self.lost[:8]))
+        lost_moved = counter_moved(m, "lost_last", self.lost, self.clear)
         with m.If(self.clear):
             m.d.sync += self.overflow.eq(0)
-        with m.Elif(self.lost[:8] != last):
+        with m.Elif(lost_moved):
             m.d.sync += self.overflow.eq(1)

@@ -13,6 +13,15 @@ def registered(m, name, value):
     return reg
 
 
+def counter_moved(m, name, counter, clear=0, bits=8):
+    """Whether ``counter`` changed since the cycle before, from its low ``bits`` kept in register
+    ``name`` (0 at ``clear``, when the counters restart at 0). Exact for a counter that moves by less
+    than ``2 ** bits`` in a cycle, and a compare of 8 bits, not 32."""
+    last = Signal(bits, name=name)
+    m.d.sync += last.eq(Mux(clear, 0, counter[:bits]))
+    return last != counter[:bits]
+
+
 def registered_below(m, name, level, inc, dec, limit):
     """Whether a FIFO's ``level`` is below ``limit`` (at least 1) in the next cycle, through a register
     named ``name``: exact, from this cycle's level, write (``inc``) and read (``dec``). A decision on

@@ -18,7 +18,7 @@ from heliovision.hdl.matcher import Matcher
 from heliovision.hdl.model.colour_class import MAX_CLASSES
 from heliovision.hdl.model.frame_store import slot_geometry
 from heliovision.hdl.model.matcher import GROUPS
-from heliovision.hdl.pipeline import registered, registered_below
+from heliovision.hdl.pipeline import counter_moved, registered, registered_below
 from heliovision.hdl.pixel import PixelLayout, RGBLayout, pixel_stream
 from heliovision.hdl.rank import RankTransform
 from heliovision.hdl.reframe import Reframer
@@ -143,7 +143,7 @@ class VisionSensor(wiring.Component):
         # The counters' compares are registered beside them, a cycle before the reframer hears of
         # it: in one cycle they and the route across the chip to the reframer were the 1-group
         # sensor's worst path.
-        changed = [registered(m, f"reframe_fault{k}", _moved(m, f"reframe_fault_last{k}", count))
+        changed = [registered(m, f"reframe_fault{k}", counter_moved(m, f"reframe_fault_last{k}", count))
                    for k, count in enumerate((cam.lost, cam.bad_frames))]
         m.d.comb += reframe.ended.eq(changed[0] | changed[1])
         status.update({f"camera.{n}": getattr(cam, n) for n in ("frames", "lost", "bad_lines", "bad_frames")})
@@ -365,8 +365,11 @@ class VisionSensor(wiring.Component):
         m.d.comb += [bank.clear.eq(clear), bank.bus_unmapped.eq(bank.unmapped),
                      bank.bus_ro_writes.eq(bank.ro_writes), bank.bus_empty_reads.eq(bank.empty_reads)]
         changed = list(self._lost.values())        # the losts counted here: the events themselves
-        for k, raw in enumerate(error_sources):     # cleared in the cycle after CLEAR: no change then
-            changed.append(_moved(m, f"error_last{k}", raw, clear))
+        # A status counter moves by less than 256 in a cycle (by 1 in most cores, by a few records in
+        # the streak finder, by a snapshot's few pixels or lines in the camera's): its low byte shows
+        # every change. Cleared in the cycle after CLEAR: no change then.
+        for k, raw in enumerate(error_sources):
+            changed.append(counter_moved(m, f"error_last{k}", raw, clear))
         error = Signal()
         m.d.comb += error.eq(Cat(*changed).any())      # an expression: never X under Icarus at time 0
         # The causes reach IRQ_PENDING through a register (timing: the streak FIFO's level through the
@@ -376,20 +379,6 @@ class VisionSensor(wiring.Component):
         m.d.sync += causes.eq(Cat(self._irq_matches, self._irq_streaks, error, *self._irq_half))
         m.d.comb += bank.irq_pending_set.eq(causes)
         m.d.comb += self.irq.eq((bank.irq_pending & bank.irq_enable)[:regs.IRQ_CAUSES].any())
-
-
-#: A status counter moves by less than 2 ** CHANGE_BITS in a cycle (by 1 in most cores, by a few
-#: records in the streak finder and by a snapshot's few pixels or lines in the camera's), so its low
-#: bits show every change: a compare of 8 bits, not 32.
-CHANGE_BITS = 8
-
-
-def _moved(m, name, counter, clear=0):
-    """Whether ``counter`` changed since the cycle before (its low bits kept in register ``name``; 0
-    at ``clear``, when the counters restart to 0)."""
-    last = Signal(CHANGE_BITS, name=name)
-    m.d.sync += last.eq(Mux(clear, 0, counter[:CHANGE_BITS]))
-    return last != counter[:CHANGE_BITS]
 
 
 def _count(m, counter, event, clear):
