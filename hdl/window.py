@@ -49,11 +49,11 @@ class WindowGenerator(wiring.Component):
     width, height : int
         Frame geometry, at least ``n`` each.
     prefetch : bool
-        Read the line buffer up to three columns ahead into registers, so that its block RAM's
+        Read the line buffer up to four columns ahead into registers, so that its block RAM's
         enable and address come from registers and not from the stream handshake (timing: in the
         whole sensor Harris's windows' RAMs were placed far from their step logic). Costs
-        3·(n − 1) pixel registers and needs ``width`` ≥ 4. The windows and their cycles are the same,
-        except that the first pixel after reset waits two cycles for the registers to fill.
+        5·(n − 1) pixel registers and needs ``width`` ≥ 5. The windows and their cycles are the same,
+        except that the first pixel after reset waits three cycles for the registers to fill.
 
     Attributes
     ----------
@@ -76,8 +76,8 @@ class WindowGenerator(wiring.Component):
         if n < 3 or n % 2 == 0:
             raise ValueError(f"window size must be odd and at least 3, got {n}")
         check_geometry(width, height, min_size=n)
-        if prefetch and width < 4:
-            raise ValueError(f"prefetch needs a width of at least 4, got {width}: reading three columns "
+        if prefetch and width < 5:
+            raise ValueError(f"prefetch needs a width of at least 5, got {width}: reading four columns "
                              "ahead would read a column before the line above has written it")
         self.n, self.shape, self.width, self.height = n, shape, width, height
         self.prefetch = prefetch
@@ -187,38 +187,43 @@ class WindowGenerator(wiring.Component):
         return m
 
     def _ahead(self, m, rd, ix):
-        """The line buffer read ahead in raster order into three registers (``prefetch``).
+        """The line buffer read ahead in raster order into four registers (``prefetch``).
 
-        Reads are issued from registers alone (fewer than three columns held or arriving), so the
-        block RAM's enable and address leave registers; each arriving column goes straight from the
-        RAM into a register. The head is the column of ``ix``, the next pixel; ``restart`` (a frame
-        ended early inside a line) empties the registers and starts again at column 0. No read is
-        in flight then: the error was seen on a pixel whose column was held, and no pixel was taken
-        in that cycle, so three columns were held or arriving after it and no read was issued.
+        Reads are issued from registers alone (fewer than four columns held or on their way), so the
+        block RAM's enable and address leave registers. Each column read lands first in a register
+        with no enable and no reset, then in one of the four: the block RAM's output (5.8 ns from the
+        clock on the ECP5) drives only that register, which nextpnr can place beside it. The head is
+        the column of ``ix``, the next pixel; ``restart`` (a frame ended early inside a line) empties
+        the registers, discards the reads on their way and starts again at column 0.
         """
         W = self.width
         entry = data.ArrayLayout(self.shape, self.n - 1)
-        regs = [Signal(entry, name=f"ahead{j}") for j in range(3)]
-        count = Signal(range(4), name="ahead_count")
-        rp, wp = Signal(range(3), name="ahead_rp"), Signal(range(3), name="ahead_wp")
+        regs = [Signal(entry, name=f"ahead{j}") for j in range(4)]
+        landed = Signal(entry, name="ahead_landed", reset_less=True)   # rd.data, a cycle later
+        count = Signal(range(5), name="ahead_count")
+        rp, wp = Signal(2, name="ahead_rp"), Signal(2, name="ahead_wp")
         ra = Signal(range(W), name="ahead_addr")                # column of the next read
-        flight = Signal(name="ahead_flight")                    # a read issued last cycle: rd.data holds it
+        read = Signal(name="ahead_read")                        # a read issued last cycle: rd.data holds it
+        land = Signal(name="ahead_land")                        # `landed` holds a column
         ahead = SimpleNamespace(have=Signal(name="ahead_have"), take=Signal(name="ahead_take"),
                                 restart=Signal(name="ahead_restart"),
-                                head=Mux(rp == 0, regs[0], Mux(rp == 1, regs[1], regs[2])))
-        issue = count + flight <= 2
-        nxt = count + flight - ahead.take
+                                head=Mux(rp[1], Mux(rp[0], regs[3], regs[2]), Mux(rp[0], regs[1], regs[0])))
+        held = Signal(range(5), name="ahead_held")              # count + read + land
+        issue = ~held[2]                                        # held <= 3
+        nxt = count + land - ahead.take
         m.d.comb += [rd.en.eq(issue), rd.addr.eq(ra)]
-        m.d.sync += [flight.eq(issue), count.eq(nxt), ahead.have.eq(nxt != 0)]
+        m.d.sync += [read.eq(issue), land.eq(read), landed.eq(rd.data), count.eq(nxt), ahead.have.eq(nxt != 0),
+                     held.eq(held + issue - ahead.take)]
         with m.If(issue):
             m.d.sync += ra.eq(Mux(ra == W - 1, 0, ra + 1))
-        with m.If(flight):
-            m.d.sync += wp.eq(Mux(wp == 2, 0, wp + 1))
+        with m.If(land):
+            m.d.sync += wp.eq(wp + 1)
             for j, r in enumerate(regs):
                 with m.If(wp == j):
-                    m.d.sync += r.eq(rd.data)
+                    m.d.sync += r.eq(landed)
         with m.If(ahead.take):
-            m.d.sync += rp.eq(Mux(rp == 2, 0, rp + 1))
+            m.d.sync += rp.eq(rp + 1)
         with m.If(ahead.restart):
-            m.d.sync += [count.eq(0), ahead.have.eq(0), rp.eq(0), wp.eq(0), ra.eq(0)]
+            m.d.sync += [count.eq(0), ahead.have.eq(0), rp.eq(0), wp.eq(0), ra.eq(0), read.eq(0), land.eq(0),
+                         held.eq(0)]
         return ahead

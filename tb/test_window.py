@@ -98,16 +98,16 @@ def test_rtl_resynchronises_after_frame_errors(sim, n, size, prefetch):
     _sim(sim, n, size, prefetch, kinds=kinds, faults=faults, pattern="random", seed=5)
 
 
-@pytest.mark.parametrize("n,size,prefetch", [(3, [3, 3], False), (3, [4, 3], True), (3, [1024, 6], False),
+@pytest.mark.parametrize("n,size,prefetch", [(3, [3, 3], False), (3, [5, 3], True), (3, [1024, 6], False),
                                              (5, [5, 512], False)])
 def test_rtl_smallest_and_largest_geometry(sim, n, size, prefetch):
     _sim(sim, n, size, prefetch, kinds=["noise", "texture"], pattern="light", seed=6)
 
 
-def test_prefetch_needs_four_columns():
+def test_prefetch_needs_five_columns():
     from heliovision.hdl.window import WindowGenerator
-    with pytest.raises(ValueError, match="at least 4"):
-        WindowGenerator(3, width=3, height=3, prefetch=True)
+    with pytest.raises(ValueError, match="at least 5"):
+        WindowGenerator(3, width=4, height=3, prefetch=True)
 
 
 @pytest.mark.parametrize("n", [3, 5])
