@@ -42,6 +42,8 @@ PAPER_60FPS = {"groups": 6, "lanes": 4, "squares": ("multiplier",) * 2 + ("table
 VIRTEX4 = {"squares": "dsp48_table"}
 #: Cycles the frame gate waits for the cores to finish a frame before it admits the next anyway.
 GATE_TIMEOUT = 1 << 20
+#: Width of the frame gate's counts of frames admitted and finished (compared modulo its power of two).
+GATE_COUNT_BITS = 8
 
 
 class VisionSensor(wiring.Component):
@@ -157,14 +159,19 @@ class VisionSensor(wiring.Component):
                         "classes": Signal(MAX_CLASSES * 48), "enable": Signal(MAX_CLASSES)}
         admit = Signal()
         entered, discarded = Signal(32), Signal(32)
-        self._done_frames = {"harris": Signal(32), "colour": Signal(32)}
+        # The gate weighs frames admitted against frames finished, in counts of their own that CLEAR
+        # does not restart, modulo 2**GATE_COUNT_BITS: the cores are behind by one frame at most,
+        # or by one more per timeout, so only a core that has finished none of 256 admitted frames
+        # would look idle (it gets the next frame without the timeout's wait).
+        admitted = Signal(GATE_COUNT_BITS)
+        self._done_frames = {"harris": Signal(GATE_COUNT_BITS), "colour": Signal(GATE_COUNT_BITS)}
         idle = Signal()
         waited = Signal(range(GATE_TIMEOUT + 1))
         self._gate_timeouts = Signal(32)
         # The release weighs the counters of the cycle before (two 32-bit compares and the timeout's
         # are registered): in the same cycle they would lie on the path from the gate into every
         # core's input (timing). A sof waits one cycle more; the next sof is a frame away.
-        m.d.sync += idle.eq((self._done_frames["harris"] == entered) & (self._done_frames["colour"] == entered))
+        m.d.sync += idle.eq((self._done_frames["harris"] == admitted) & (self._done_frames["colour"] == admitted))
         # `waited` counts up from 0 and is reset at the release, so reaching the timeout is passing it: a
         # power of two, one bit.
         timed_out = registered(m, "timed_out", waited >= GATE_TIMEOUT)
@@ -177,7 +184,7 @@ class VisionSensor(wiring.Component):
         with m.If(release):
             m.d.sync += [opened.eq(1), waited.eq(0), admit.eq(bank.control[0])]
             with m.If(bank.control[0]):
-                m.d.sync += entered.eq(entered + 1)
+                m.d.sync += [entered.eq(entered + 1), admitted.eq(admitted + 1)]
             with m.Else():
                 m.d.sync += discarded.eq(discarded + 1)
         # The cores' configuration is latched a cycle after the release, from a register: its ~400
@@ -199,11 +206,9 @@ class VisionSensor(wiring.Component):
                      source.ready.eq(~hold & (~passing | out.ready))]
         with m.If(source.valid & source.ready & source.payload.sof):
             m.d.sync += opened.eq(0)
-        # The gate compares `entered` with the cores' frame counts: it reads from a base, not cleared.
-        m.d.comb += [bank.frames_in.eq(_since_clear(m, "frames_in", entered, self._clear)),
-                     bank.frames_discarded.eq(discarded)]
+        m.d.comb += [bank.frames_in.eq(entered), bank.frames_discarded.eq(discarded)]
         with m.If(self._clear):
-            m.d.sync += discarded.eq(0)
+            m.d.sync += [entered.eq(0), discarded.eq(0)]
         _count(m, self._gate_timeouts, release & ~idle, self._clear)
         status["gate.timeouts"] = self._gate_timeouts
         return out
@@ -258,7 +263,7 @@ class VisionSensor(wiring.Component):
         # Frames the cores have finished, for the frame gate.
         with m.If(harris.features.valid & harris.features.ready & harris.features.payload.eof):
             m.d.sync += self._done_frames["harris"].eq(self._done_frames["harris"] + 1)
-        m.d.comb += self._done_frames["colour"].eq(colour.frames)
+        m.d.comb += self._done_frames["colour"].eq(colour.frames[:GATE_COUNT_BITS])
         self._matcher, self._colour, self._sram = matcher, colour, sram
         units = {"harris": harris, "store": store, "matcher": matcher, "colour": colour, "sram": sram,
                  "rank": rank}
@@ -345,8 +350,9 @@ class VisionSensor(wiring.Component):
 
     def _status(self, m, bank, status, clear):
         """Status registers and the interrupt. The cores restart their counters at CLEAR (the camera
-        through its clock crossing), except ``COLOUR_FRAMES``, which the frame gate follows (as it
-        follows ``FRAMES_IN``): it is kept with its value at CLEAR as a base (``_since_clear``)."""
+        through its clock crossing), except ``COLOUR_FRAMES``: the streak finder's count goes on (the
+        frame gate follows its low byte), and the register reads it from a base kept at CLEAR
+        (``_since_clear``)."""
         error_sources = []
         for name, path, _ in regs.STATUS:
             if path not in status:                      # no camera: its counters read 0
