@@ -274,8 +274,10 @@ class HarrisSuppress(wiring.Component):
         The counts are two 16 × 20 memories of LUTs (even and odd bins) with asynchronous reads: a
         candidate's count is read, incremented and written back in its own cycle, so a candidate of the
         same bin in the next cycle reads the written value without forwarding, and the detector never
-        waits. One incrementer serves every bin, and the memories' own decoders replace the 31-way
-        multiplexer and 31 enables of counters in flip-flops (a 16-deep LUT memory is one LUT a bit).
+        waits. One incrementer per memory serves its bins (a shared one put a multiplexer of the two
+        memories' outputs on the slowest path of the ECP5 sensor, 98.5 MHz), and the memories' own
+        decoders replace the 31-way multiplexer and 31 enables of counters in flip-flops (a 16-deep
+        LUT memory is one LUT a bit).
         After the end of a frame a sweep of 16 cycles copies bins 2i and 2i + 1, with the frame's
         number, into two more 16 × 28 LUT memories, the published histogram, and clears them, in the
         (i + 1)-th cycle after ``eof``; two memories halve the sweep, so that it ends before the next
@@ -291,24 +293,21 @@ class HarrisSuppress(wiring.Component):
         # sweep != half, kept as a register: the compare selected the memories' address and data on the
         # detector's slowest path (the count's read, increment and write in one cycle)
         sweeping = Signal(init=1)
-        total = Signal(spec.HIST_BITS)                      # the candidate's bin's count, plus one
         # Frames completed, modulo 256: each published bin carries the frame it counts, so that a
         # reader who reads the bins one by one can tell a histogram that changed while it read.
         completed = Signal(spec.HIST_FRAME_BITS)
-        counts, published = [], []
+        published = []
         for parity in (0, 1):
             m.submodules[f"hist{parity}"] = mem = Memory(shape=spec.HIST_BITS, depth=half, init=[])
             rd, wr = mem.read_port(domain="comb"), mem.write_port()
             m.d.comb += [rd.addr.eq(Mux(sweeping, sweep, bin_[1:])), wr.addr.eq(rd.addr),
-                         wr.data.eq(Mux(sweeping, 0, total)), wr.en.eq(sweeping | (hit & (bin_[0] == parity)))]
-            counts.append(rd)
+                         wr.data.eq(Mux(sweeping, 0, rd.data + 1)), wr.en.eq(sweeping | (hit & (bin_[0] == parity)))]
             m.submodules[f"published{parity}"] = pub = Memory(shape=HistogramBin(), depth=half, init=[])
             prd, pwr = pub.read_port(domain="comb"), pub.write_port()
             m.d.comb += [pwr.addr.eq(sweep), pwr.en.eq(sweeping), prd.addr.eq(self.hist_bin[1:]),
                          pwr.data.count.eq(Mux(publish, rd.data, 0)), pwr.data.frame.eq(Mux(publish, completed, 0))]
             published.append(prd)
-        m.d.comb += [total.eq(Mux(bin_[0], counts[1].data, counts[0].data) + 1),
-                     self.hist.eq(Mux(self.hist_bin[0], published[1].data, published[0].data))]
+        m.d.comb += self.hist.eq(Mux(self.hist_bin[0], published[1].data, published[0].data))
         with m.If(sweeping):
             m.d.sync += sweep.eq(sweep + 1)
             with m.If(sweep == half - 1):
