@@ -91,7 +91,8 @@ def test_rtl_5x5_all_kinds(sim):
     _sim(sim, 5, [21, 11], kinds=KINDS, pattern="random", seed=4)
 
 
-@pytest.mark.parametrize("n,size,prefetch", [(3, [13, 9], False), (5, [21, 11], False), (3, [13, 9], True)])
+@pytest.mark.parametrize("n,size,prefetch", [(3, [13, 9], False), (5, [21, 11], False), (3, [13, 9], True),
+                                             (5, [21, 11], True)])
 def test_rtl_resynchronises_after_frame_errors(sim, n, size, prefetch):
     kinds = ["texture", "noise", "edges", "noise", "texture", "checkerboard", "texture"]
     faults = [None, "short", "bad_eol", "junk", "long", "bad_start", None]
