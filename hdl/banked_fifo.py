@@ -67,8 +67,14 @@ class BankedFIFO(wiring.Component):
 
         write = self.w_en & self.w_rdy
         read = self.r_en & self.r_rdy
+        # `level < depth` of the next level, in a register (timing: in the whole ECP5 sensor the
+        # compare, the writer's enable beside the writer and the banks' levels lay on one path across
+        # the chip and back, 86.6 MHz).
+        room = Signal(init=1)
+        nxt = self.level + write - read
+        m.d.sync += [self.level.eq(nxt), room.eq(nxt < self.depth)]
         m.d.comb += [
-            self.w_rdy.eq(self.level < self.depth),
+            self.w_rdy.eq(room),
             self.r_rdy.eq(Cat(*(bank.r_rdy for bank in banks)).bit_select(r_sel, 1)),
             self.r_data.eq(Cat(*copies).word_select(taken, self.width)),
         ]
@@ -77,7 +83,6 @@ class BankedFIFO(wiring.Component):
             m.d.comb += [bank.w_data.eq(self.w_data), bank.w_en.eq(write & (w_sel == j)), bank.r_en.eq(take)]
             with m.If(take):                             # nothing between the block RAM and this but its enable
                 m.d.sync += copies[j].eq(bank.r_data)
-        m.d.sync += self.level.eq(self.level + write - read)
         with m.If(write):
             m.d.sync += w_sel.eq(Mux(w_sel == B - 1, 0, w_sel + 1))
         with m.If(read):
