@@ -57,7 +57,7 @@ class HarrisProducts(wiring.Component):
     """Gradients (Eqs. 1, 2) of each 3×3 window, reduced, squared and multiplied.
 
     With ``products="ecp5_dsp"`` its three products are ECP5 multiplier blocks whose input registers
-    are stage 1's gradients and whose output registers are stage 2's products, as in
+    are stage 2's operands and whose output registers are stage 3's products, as in
     :class:`HarrisResponse`."""
 
     def __init__(self, width, height, products="fabric"):
@@ -73,25 +73,30 @@ class HarrisProducts(wiring.Component):
         w = self.i.payload
         t = [[_signed(w.taps[r][c]) for c in range(3)] for r in range(3)]
         gv_sum, gh_sum = sum(t[r][2] - t[r][0] for r in range(3)), sum(t[0][c] - t[2][c] for c in range(3))
+        # Three stages: the gradients, the operands, the products. The gradients are registered
+        # before the operands (timing: in the whole ECP5 sensor, with the gradients' adders in front
+        # of the multiplier blocks' input registers, the route to a block 33 columns away made the
+        # slowest path, 96.4 MHz).
+        s1 = p.stage(gv=gv_sum, gh=gh_sum, valid=w.inside, sof=w.sof, eol=w.eol)
+        gv, gh = s1.gv >> spec.GRAD_SHIFT, s1.gh >> spec.GRAD_SHIFT
         if self.products == "ecp5_dsp":
-            # The blocks' input registers load what stage 1 would (the reduced gradients), their
-            # output registers are stage 2's products: in the whole ECP5 sensor a block placed 42
-            # columns from stage 1 and 2's registers was the slowest path.
-            gv, gh = gv_sum >> spec.GRAD_SHIFT, gh_sum >> spec.GRAD_SHIFT
+            # The blocks' input registers are stage 2's operands, their output registers stage 3's
+            # products: in the whole ECP5 sensor a block placed 42 columns from fabric registers on
+            # either side of it was the slowest path.
             xx, yy, xy = (ecp5_product(m, f"{n}_product", a, b, p.en, p.en)
                           for n, a, b in (("xx", gv, gv), ("yy", gh, gh), ("xy", gv, gh)))
-            s1 = p.stage(valid=w.inside, sof=w.sof, eol=w.eol)
             s2 = p.stage(valid=s1.valid, sof=s1.sof, eol=s1.eol)
+            s3 = p.stage(valid=s2.valid, sof=s2.sof, eol=s2.eol)
         else:
-            s1 = p.stage(gv=gv_sum, gh=gh_sum, valid=w.inside, sof=w.sof, eol=w.eol)
-            gv, gh = s1.gv >> spec.GRAD_SHIFT, s1.gh >> spec.GRAD_SHIFT
-            s2 = p.stage(xx=gv * gv, yy=gh * gh, xy=gv * gh, valid=s1.valid, sof=s1.sof, eol=s1.eol)
-            xx, yy, xy = s2.xx, s2.yy, s2.xy
-        keep = s2.valid.replicate(16)
+            s2 = p.stage(gv=gv, gh=gh, valid=s1.valid, sof=s1.sof, eol=s1.eol)
+            s3 = p.stage(xx=s2.gv * s2.gv, yy=s2.gh * s2.gh, xy=s2.gv * s2.gh, valid=s2.valid, sof=s2.sof,
+                         eol=s2.eol)
+            xx, yy, xy = s3.xx, s3.yy, s3.xy
+        keep = s3.valid.replicate(16)
         p.output(data=Cat((xx >> spec.PROD_SHIFT)[:12] & keep[:12],
                           (yy >> spec.PROD_SHIFT)[:12] & keep[:12],
-                          (xy >> spec.PROD_SHIFT)[:13] & keep[:13], s2.valid),
-                 sof=s2.sof, eol=s2.eol)
+                          (xy >> spec.PROD_SHIFT)[:13] & keep[:13], s3.valid),
+                 sof=s3.sof, eol=s3.eol)
         return m
 
 
