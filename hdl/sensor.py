@@ -168,7 +168,7 @@ class VisionSensor(wiring.Component):
         idle = Signal()
         waited = Signal(range(GATE_TIMEOUT + 1))
         self._gate_timeouts = Signal(32)
-        # The release weighs the counters of the cycle before (two 32-bit compares and the timeout's
+        # The release weighs the counters of the cycle before (the two compares and the timeout's
         # are registered): in the same cycle they would lie on the path from the gate into every
         # core's input (timing). A sof waits one cycle more; the next sof is a frame away.
         m.d.sync += idle.eq((self._done_frames["harris"] == admitted) & (self._done_frames["colour"] == admitted))

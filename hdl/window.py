@@ -49,11 +49,12 @@ class WindowGenerator(wiring.Component):
     width, height : int
         Frame geometry, at least ``n`` each.
     prefetch : bool
-        Read the line buffer up to four columns ahead into registers, so that its block RAM's
-        enable and address come from registers and not from the stream handshake (timing: in the
-        whole sensor Harris's windows' RAMs were placed far from their step logic). Costs
-        5·(n − 1) pixel registers and needs ``width`` ≥ 5. The windows and their cycles are the same,
-        except that the first pixel after reset waits three cycles for the registers to fill.
+        Read the line buffer into four registers, up to three columns ahead of the next pixel, so
+        that its block RAM's enable and address come from registers and not from the stream
+        handshake (timing: in the whole sensor Harris's windows' RAMs were placed far from their
+        step logic). Costs 5·(n − 1) pixel registers and needs ``width`` ≥ 5. The windows and
+        their cycles are the same, except that the first pixel after reset waits three cycles for
+        the registers to fill.
 
     Attributes
     ----------
@@ -77,7 +78,7 @@ class WindowGenerator(wiring.Component):
             raise ValueError(f"window size must be odd and at least 3, got {n}")
         check_geometry(width, height, min_size=n)
         if prefetch and width < 5:
-            raise ValueError(f"prefetch needs a width of at least 5, got {width}: reading four columns "
+            raise ValueError(f"prefetch needs a width of at least 5, got {width}: reading three columns "
                              "ahead would read a column before the line above has written it")
         self.n, self.shape, self.width, self.height = n, shape, width, height
         self.prefetch = prefetch
